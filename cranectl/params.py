@@ -21,6 +21,7 @@ w_d, EA, d_l, l_u0: drum W in frame 2 (m); rope axial stiffness (N), damping con
 r_d, J_d, c_SB, b_TB: drum radius (m), drum inertia (kg m^2), hoist-drive stiffness (N m/rad), damping (N m s/rad)
 m_L: load mass (kg)
 S_s_ref: static cylinder force, the reference of eta_s (N)
+mu, z_g: Coulomb friction coefficient load-ground (-), height of the ground plane (m)
 """
 
 from __future__ import annotations
@@ -120,6 +121,8 @@ def _entries(s: Structure) -> tuple[ParamEntry, ...]:
         e("b_TB", (1, 1), "N m s/rad"),
         e("m_L", (1, 1), "kg"),
         e("S_s_ref", (1, 1), "N"),
+        e("mu", (1, 1), "-"),
+        e("z_g", (1, 1), "m"),
     )
 
 
@@ -263,4 +266,6 @@ def parameter_values(
         "b_TB": problem.hoist.damping,
         "m_L": problem.load.mass,
         "S_s_ref": cylinder_force_ref,
+        "mu": problem.environment.friction_coefficient,
+        "z_g": problem.environment.ground_height,
     }

@@ -1,0 +1,1318 @@
+"""Problem files: TOML -> frozen, validated dataclasses.
+
+A problem file holds the crane data, the manoeuvre and the numerical options, in SI units. An angle
+key carries its unit in its name (``<name>_deg`` or ``<name>_rad``, exactly one of the two); the
+dataclass field ``<name>`` always holds radians. Every error is a :class:`ProblemError` that names
+the file, the dotted key and what to change.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import numbers
+import os
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
+__all__ = [
+    "Chassis",
+    "Cylinder",
+    "Environment",
+    "Hoist",
+    "Initial",
+    "Jib",
+    "JibSection",
+    "Limits",
+    "Load",
+    "Manoeuvre",
+    "ModelOptions",
+    "Problem",
+    "ProblemError",
+    "Rope",
+    "SimulationOptions",
+    "SlewingDrive",
+    "Supports",
+    "UpperStructure",
+    "default_problem_path",
+    "load_default_problem",
+    "load_problem",
+    "problem_from_dict",
+    "problem_to_dict",
+    "with_values",
+]
+
+Vec3 = tuple[float, float, float]
+
+PROFILES = ("hold", "cycloidal", "trapezoid", "csv")
+METHODS = ("rk4", "cvodes")
+
+# Geometric tolerance (m) for the planarity, contiguity and coincidence checks.
+_GEOM_TOL = 1e-9
+# Minimum clearance (m) of the jib tip above the load demanded by the rigid-geometry estimate.
+_TIP_CLEARANCE = 0.5
+
+
+class ProblemError(ValueError):
+    """An invalid problem file or dictionary.
+
+    Attributes
+    ----------
+    source : str
+        The file path, or ``"<dict>"``.
+    key : str
+        The dotted key at fault, e.g. ``"jib.sections[1].x_end"`` (``""`` for the whole file).
+    reason : str
+        What is wrong and how to fix it.
+    """
+
+    def __init__(self, source: str, key: str, reason: str) -> None:
+        self.source = source
+        self.key = key
+        self.reason = reason
+        super().__init__(f"{source}: {key}: {reason}")
+
+    def __reduce__(self) -> tuple[type[ProblemError], tuple[str, str, str]]:
+        # The default reduce would call __init__ with the formatted message only.
+        return (type(self), (self.source, self.key, self.reason))
+
+
+# --------------------------------------------------------------------------------------------
+# Data
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Environment:
+    """Surroundings.
+
+    Attributes
+    ----------
+    gravity : float
+        Gravitational acceleration, m/s^2, acting along -Z.
+    ground_height : float
+        Z of the ground plane, m.
+    friction_coefficient : float
+        Coulomb friction coefficient of the load on the ground, -.
+    """
+
+    gravity: float
+    ground_height: float
+    friction_coefficient: float
+
+
+@dataclass(frozen=True)
+class Chassis:
+    """Chassis (body 1).
+
+    Attributes
+    ----------
+    mass : float
+        Mass, kg.
+    inertia : Vec3
+        Principal moments of inertia about X1, Y1, Z1 at the centre of mass, kg m^2.
+    com_height : float
+        Z of the centre of mass (origin of frame 1) with the support springs unstressed, m.
+    """
+
+    mass: float
+    inertia: Vec3
+    com_height: float
+
+
+@dataclass(frozen=True)
+class Supports:
+    """Outrigger feet, each tied to the ground by three spring-dampers along X, Y, Z.
+
+    Attributes
+    ----------
+    feet : tuple of Vec3
+        Foot points in the chassis frame, m.
+    vertical_stiffness, horizontal_stiffness : float
+        Stiffness of one support spring, N/m.
+    vertical_damping, horizontal_damping : float
+        Damping of one support, N s/m.
+    """
+
+    feet: tuple[Vec3, ...]
+    vertical_stiffness: float
+    horizontal_stiffness: float
+    vertical_damping: float
+    horizontal_damping: float
+
+
+@dataclass(frozen=True)
+class UpperStructure:
+    """Upper structure (body 2), slewing about Z1.
+
+    Attributes
+    ----------
+    origin : Vec3
+        Origin of frame 2 (on the slewing axis) in the chassis frame, m.
+    mass : float
+        Mass including counterweight and cab, kg.
+    com : Vec3
+        Centre of mass in frame 2, m.
+    inertia : Vec3
+        Principal moments of inertia about X2, Y2, Z2 at the centre of mass, kg m^2.
+    """
+
+    origin: Vec3
+    mass: float
+    com: Vec3
+    inertia: Vec3
+
+
+@dataclass(frozen=True)
+class SlewingDrive:
+    """Kelvin-Voigt slewing drive between the upper structure and the commanded angle.
+
+    Attributes
+    ----------
+    stiffness : float
+        c_SR, N m/rad.
+    damping : float
+        b_TR, N m s/rad.
+    """
+
+    stiffness: float
+    damping: float
+
+
+@dataclass(frozen=True)
+class JibSection:
+    """One telescopic section of the flexible jib, constant along x4 in [x_start, x_end].
+
+    Attributes
+    ----------
+    x_start, x_end : float
+        Extent along the jib axis from the hinge, m.
+    mass_per_length : float
+        kg/m.
+    I_y : float
+        Second moment of area for bending in the lifting plane (deflection u_z4), m^4.
+    I_z : float
+        Second moment of area for bending perpendicular to it (deflection u_y4), m^4.
+    """
+
+    x_start: float
+    x_end: float
+    mass_per_length: float
+    I_y: float
+    I_z: float
+
+
+@dataclass(frozen=True)
+class Jib:
+    """Jib (body 3 rigid part, body 4 flexible part clamped at the hinge O3).
+
+    Attributes
+    ----------
+    hinge : Vec3
+        Luffing hinge O3 in frame 2, m.
+    rigid_mass : float
+        Mass of the rigid part, kg.
+    rigid_com : Vec3
+        Its centre of mass in frame 3, m.
+    rigid_inertia : Vec3
+        Its principal moments of inertia about X3, Y3, Z3, kg m^2.
+    length : float
+        Length of the flexible part, m.
+    youngs_modulus : float
+        Pa.
+    head_mass : float
+        Point mass of the jib head at the tip, kg.
+    sections : tuple of JibSection
+        Contiguous sections covering [0, length].
+    """
+
+    hinge: Vec3
+    rigid_mass: float
+    rigid_com: Vec3
+    rigid_inertia: Vec3
+    length: float
+    youngs_modulus: float
+    head_mass: float
+    sections: tuple[JibSection, ...]
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """Luffing cylinder from pivot A (upper structure) to pivot B (jib).
+
+    Attributes
+    ----------
+    pivot_upper : Vec3
+        Point A in frame 2, m (y = 0).
+    pivot_jib : Vec3
+        Point B in frame 3, m (y = 0).
+    stiffness : float
+        c_S, N/m.
+    damping : float
+        b_S, N s/m.
+    barrel_mass, rod_mass : float
+        kg.
+    barrel_com_fraction, rod_com_fraction : float
+        Position of each centre of mass as a fraction of AB measured from A, -.
+    """
+
+    pivot_upper: Vec3
+    pivot_jib: Vec3
+    stiffness: float
+    damping: float
+    barrel_mass: float
+    rod_mass: float
+    barrel_com_fraction: float
+    rod_com_fraction: float
+
+
+@dataclass(frozen=True)
+class Rope:
+    """Hoist rope (massless, unilateral), from the drum W over the tip G to the load.
+
+    Attributes
+    ----------
+    drum : Vec3
+        Winch drum W in frame 2, m.
+    axial_stiffness : float
+        EA of the reeving, N (rope stiffness EA / l_u).
+    damping_constant : float
+        d_l, N s (rope damping d_l / l_u).
+    """
+
+    drum: Vec3
+    axial_stiffness: float
+    damping_constant: float
+
+
+@dataclass(frozen=True)
+class Hoist:
+    """Hoist drum and its Kelvin-Voigt drive.
+
+    Attributes
+    ----------
+    drum_radius : float
+        r_d, m.
+    drum_inertia : float
+        Reduced drum inertia, kg m^2.
+    stiffness : float
+        c_SB, N m/rad.
+    damping : float
+        b_TB, N m s/rad.
+    """
+
+    drum_radius: float
+    drum_inertia: float
+    stiffness: float
+    damping: float
+
+
+@dataclass(frozen=True)
+class Load:
+    """Load, a particle.
+
+    Attributes
+    ----------
+    mass : float
+        kg.
+    """
+
+    mass: float
+
+
+@dataclass(frozen=True)
+class Initial:
+    """Initial static equilibrium.
+
+    Attributes
+    ----------
+    luffing_angle : float
+        Jib inclination psi, rad.
+    load_height : float
+        Height of the load above the ground plane, m (load Z = ground_height + load_height).
+    slewing_angle : float
+        Initial slewing angle phi, rad.
+    """
+
+    luffing_angle: float
+    load_height: float
+    slewing_angle: float
+
+
+@dataclass(frozen=True)
+class Manoeuvre:
+    """Slewing manoeuvre.
+
+    Attributes
+    ----------
+    profile : str
+        One of ``"hold"``, ``"cycloidal"``, ``"trapezoid"``, ``"csv"``.
+    slew_angle : float
+        Change of the commanded slewing angle, rad (may be negative).
+    duration : float
+        Duration T of the motion, s.
+    t_end : float
+        End of the simulated time, s (>= duration).
+    csv : Path or None
+        Absolute path of the profile table when ``profile == "csv"``, else None.
+    """
+
+    profile: str
+    slew_angle: float
+    duration: float
+    t_end: float
+    csv: Path | None
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Slewing drive limits.
+
+    Attributes
+    ----------
+    max_speed : float
+        rad/s.
+    max_acceleration : float
+        rad/s^2.
+    max_jerk : float or None
+        rad/s^3; None when unlimited.
+    """
+
+    max_speed: float
+    max_acceleration: float
+    max_jerk: float | None = None
+
+
+@dataclass(frozen=True)
+class ModelOptions:
+    """Model discretisation.
+
+    Attributes
+    ----------
+    modes_y : int
+        Number of jib modes with deflection u_y4, -.
+    modes_z : int
+        Number of jib modes with deflection u_z4, -.
+    fem_elements : int
+        Number of beam elements of the modal analysis, -.
+    """
+
+    modes_y: int = 2
+    modes_z: int = 2
+    fem_elements: int = 24
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """Simulation options.
+
+    Attributes
+    ----------
+    method : str
+        ``"rk4"`` or ``"cvodes"``.
+    step : float
+        RK4 step, s.
+    rtol, atol : float
+        CVODES tolerances, -.
+    output_step : float
+        Sampling interval of the results, s.
+    """
+
+    method: str = "cvodes"
+    step: float = 1e-3
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    output_step: float = 0.01
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A complete, validated problem.
+
+    Attributes
+    ----------
+    name, description : str
+        From ``[meta]``.
+    environment ... simulation
+        One dataclass per TOML table.
+    source : Path or None
+        The file it was loaded from (not compared by ``==``).
+    """
+
+    name: str
+    description: str
+    environment: Environment
+    chassis: Chassis
+    supports: Supports
+    upper: UpperStructure
+    slewing_drive: SlewingDrive
+    jib: Jib
+    cylinder: Cylinder
+    rope: Rope
+    hoist: Hoist
+    load: Load
+    initial: Initial
+    manoeuvre: Manoeuvre
+    limits: Limits
+    model: ModelOptions
+    simulation: SimulationOptions
+    source: Path | None = field(default=None, compare=False)
+
+
+# --------------------------------------------------------------------------------------------
+# Schema
+# --------------------------------------------------------------------------------------------
+
+
+def _angle_keys(name: str) -> tuple[str, str]:
+    return (f"{name}_deg", f"{name}_rad")
+
+
+_SCHEMA: dict[str, tuple[str, ...]] = {
+    "meta": ("name", "description"),
+    "environment": ("gravity", "ground_height", "friction_coefficient"),
+    "chassis": ("mass", "inertia", "com_height"),
+    "supports": (
+        "feet",
+        "vertical_stiffness",
+        "horizontal_stiffness",
+        "vertical_damping",
+        "horizontal_damping",
+    ),
+    "upper": ("origin", "mass", "com", "inertia"),
+    "slewing_drive": ("stiffness", "damping"),
+    "jib": (
+        "hinge",
+        "rigid_mass",
+        "rigid_com",
+        "rigid_inertia",
+        "length",
+        "youngs_modulus",
+        "head_mass",
+        "sections",
+    ),
+    "cylinder": (
+        "pivot_upper",
+        "pivot_jib",
+        "stiffness",
+        "damping",
+        "barrel_mass",
+        "rod_mass",
+        "barrel_com_fraction",
+        "rod_com_fraction",
+    ),
+    "rope": ("drum", "axial_stiffness", "damping_constant"),
+    "hoist": ("drum_radius", "drum_inertia", "stiffness", "damping"),
+    "load": ("mass",),
+    "initial": (*_angle_keys("luffing_angle"), "load_height", *_angle_keys("slewing_angle")),
+    "manoeuvre": ("profile", *_angle_keys("slew_angle"), "duration", "t_end", "csv"),
+    "limits": ("max_speed", "max_acceleration", "max_jerk"),
+    "model": ("modes_y", "modes_z", "fem_elements"),
+    "simulation": ("method", "step", "rtol", "atol", "output_step"),
+}
+_SECTION_KEYS: tuple[str, ...] = ("x_start", "x_end", "mass_per_length", "I_y", "I_z")
+_OPTIONAL_TABLES = frozenset({"simulation"})
+# Angle fields per table: with_values accepts the bare field name as radians.
+_ANGLES: dict[str, tuple[str, ...]] = {
+    "initial": ("luffing_angle", "slewing_angle"),
+    "manoeuvre": ("slew_angle",),
+}
+
+
+# --------------------------------------------------------------------------------------------
+# Readers
+# --------------------------------------------------------------------------------------------
+
+
+class _Missing(enum.Enum):
+    MISSING = enum.auto()
+
+
+_REQUIRED = _Missing.MISSING
+
+
+def _describe(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f"string {value!r}"
+    if isinstance(value, Mapping):
+        return "a table"
+    if isinstance(value, (list, tuple)):
+        return f"an array of {len(value)} items"
+    return f"{type(value).__name__} {value!r}"
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.10g}"
+
+
+@dataclass(frozen=True)
+class _Table:
+    """One TOML table being read: its data, its dotted path and the source label."""
+
+    data: Mapping[str, Any]
+    path: str
+    source: str
+
+    def key(self, name: str) -> str:
+        return f"{self.path}.{name}"
+
+    def error(self, name: str, reason: str) -> ProblemError:
+        return ProblemError(self.source, self.key(name), reason)
+
+
+def _open(value: object, path: str, source: str, allowed: Sequence[str], label: str) -> _Table:
+    if not isinstance(value, Mapping):
+        raise ProblemError(source, path, f"must be a table {label} (got {_describe(value)})")
+    for name in value:
+        if name not in allowed:
+            raise ProblemError(
+                source,
+                f"{path}.{name}",
+                f"unknown key; check the spelling (allowed in {label}: {', '.join(allowed)})",
+            )
+    return _Table(value, path, source)
+
+
+def _to_float(value: object, source: str, key: str, unit: str) -> float:
+    if isinstance(value, bool):
+        raise ProblemError(source, key, f"must be a number, not a boolean (got {_describe(value)})")
+    if not isinstance(value, numbers.Real):
+        hint = f" in {unit}" if unit else ""
+        raise ProblemError(source, key, f"must be a number{hint} (got {_describe(value)})")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ProblemError(source, key, f"is too large for a float (got {value!r})") from None
+    if not math.isfinite(x):
+        raise ProblemError(source, key, f"must be finite (got {x})")
+    return x
+
+
+def _check_range(
+    x: float,
+    source: str,
+    key: str,
+    unit: str,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+) -> None:
+    got = f"(got {_fmt(x)}{' ' + unit if unit else ''})"
+    if gt is not None and not x > gt:
+        raise ProblemError(source, key, f"must be > {_fmt(gt)} {got}")
+    if ge is not None and not x >= ge:
+        raise ProblemError(source, key, f"must be >= {_fmt(ge)} {got}")
+    if lt is not None and not x < lt:
+        raise ProblemError(source, key, f"must be < {_fmt(lt)} {got}")
+    if le is not None and not x <= le:
+        raise ProblemError(source, key, f"must be <= {_fmt(le)} {got}")
+
+
+def _missing(t: _Table, name: str, unit: str = "") -> ProblemError:
+    hint = f" ({unit})" if unit else ""
+    return t.error(name, f"required key is missing; add `{name} = ...`{hint} to [{t.path}]")
+
+
+def _number(
+    t: _Table,
+    name: str,
+    unit: str,
+    *,
+    default: float | _Missing = _REQUIRED,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+) -> float:
+    if name not in t.data:
+        if isinstance(default, _Missing):
+            raise _missing(t, name, unit)
+        return default
+    x = _to_float(t.data[name], t.source, t.key(name), unit)
+    _check_range(x, t.source, t.key(name), unit, gt=gt, ge=ge, lt=lt, le=le)
+    return x
+
+
+def _optional_number(t: _Table, name: str, unit: str, *, gt: float) -> float | None:
+    if name not in t.data:
+        return None
+    return _number(t, name, unit, gt=gt)
+
+
+def _integer(t: _Table, name: str, *, default: int, ge: int) -> int:
+    if name not in t.data:
+        return default
+    value = t.data[name]
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise t.error(name, f"must be an integer (got {_describe(value)})")
+    n = int(value)
+    if n < ge:
+        raise t.error(name, f"must be >= {ge} (got {n})")
+    return n
+
+
+def _string(
+    t: _Table,
+    name: str,
+    *,
+    default: str | _Missing = _REQUIRED,
+    choices: Sequence[str] | None = None,
+    nonempty: bool = False,
+) -> str:
+    if name not in t.data:
+        if isinstance(default, _Missing):
+            raise _missing(t, name)
+        return default
+    value = t.data[name]
+    if not isinstance(value, str):
+        raise t.error(name, f"must be a string (got {_describe(value)})")
+    if choices is not None and value not in choices:
+        options = ", ".join(f'"{c}"' for c in choices)
+        raise t.error(name, f"must be one of {options} (got {value!r})")
+    if nonempty and not value.strip():
+        raise t.error(name, "must not be empty")
+    return value
+
+
+def _as_vec3(value: object, source: str, key: str, unit: str) -> Vec3:
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Sequence):
+        if hasattr(value, "tolist"):  # numpy arrays passed through with_values
+            value = value.tolist()
+        else:
+            raise ProblemError(source, key, f"must be a list of 3 numbers [x, y, z] (got {_describe(value)})")
+    if not isinstance(value, Sequence) or len(value) != 3:
+        n = len(value) if isinstance(value, Sequence) else "?"
+        raise ProblemError(source, key, f"must be a list of exactly 3 numbers [x, y, z] (got {n})")
+    x, y, z = (_to_float(v, source, f"{key}[{i}]", unit) for i, v in enumerate(value))
+    return (x, y, z)
+
+
+def _vec3(t: _Table, name: str, unit: str) -> Vec3:
+    if name not in t.data:
+        raise _missing(t, name, unit)
+    return _as_vec3(t.data[name], t.source, t.key(name), unit)
+
+
+def _inertia(t: _Table, name: str) -> Vec3:
+    """Principal moments of inertia: positive and obeying the triangle inequality."""
+    j = _vec3(t, name, "kg m^2")
+    for i, ji in enumerate(j):
+        _check_range(ji, t.source, f"{t.key(name)}[{i}]", "kg m^2", gt=0.0)
+    for i in range(3):
+        others = j[(i + 1) % 3] + j[(i + 2) % 3]
+        # A small relative slack keeps flat bodies (J_z = J_x + J_y) admissible despite rounding.
+        if j[i] > others * (1.0 + 1e-12):
+            raise t.error(
+                name,
+                "principal moments of inertia must satisfy the triangle inequality (each at most "
+                f"the sum of the other two); got [{', '.join(_fmt(v) for v in j)}] kg m^2, where "
+                f"J[{i}] = {_fmt(j[i])} > {_fmt(others)}",
+            )
+    return j
+
+
+def _angle(
+    t: _Table,
+    name: str,
+    *,
+    default: float | _Missing = _REQUIRED,
+    gt_deg: float | None = None,
+    lt_deg: float | None = None,
+) -> tuple[float, str]:
+    """Read ``<name>_deg`` or ``<name>_rad``; return (radians, the key used)."""
+    deg_key, rad_key = _angle_keys(name)
+    has_deg, has_rad = deg_key in t.data, rad_key in t.data
+    if has_deg and has_rad:
+        raise t.error(deg_key, f"give either {deg_key} or {rad_key}, not both")
+    if not (has_deg or has_rad):
+        if isinstance(default, _Missing):
+            raise t.error(deg_key, f"required key is missing; add {deg_key} (degrees) or {rad_key} (radians)")
+        return default, rad_key
+    used = deg_key if has_deg else rad_key
+    unit = "deg" if has_deg else "rad"
+    x = _to_float(t.data[used], t.source, t.key(used), unit)
+    rad = math.radians(x) if has_deg else x
+    deg = x if has_deg else math.degrees(x)
+    got = f"(got {_fmt(deg)} deg)"
+    if gt_deg is not None and not rad > math.radians(gt_deg):
+        raise t.error(used, f"must be > {_fmt(gt_deg)} deg {got}")
+    if lt_deg is not None and not rad < math.radians(lt_deg):
+        raise t.error(used, f"must be < {_fmt(lt_deg)} deg {got}")
+    return rad, used
+
+
+# --------------------------------------------------------------------------------------------
+# Tables
+# --------------------------------------------------------------------------------------------
+
+
+def _environment(t: _Table) -> Environment:
+    return Environment(
+        gravity=_number(t, "gravity", "m/s^2", gt=0.0),
+        ground_height=_number(t, "ground_height", "m", default=0.0),
+        friction_coefficient=_number(t, "friction_coefficient", "-", ge=0.0),
+    )
+
+
+def _chassis(t: _Table) -> Chassis:
+    return Chassis(
+        mass=_number(t, "mass", "kg", gt=0.0),
+        inertia=_inertia(t, "inertia"),
+        com_height=_number(t, "com_height", "m", gt=0.0),
+    )
+
+
+def _check_not_collinear(t: _Table, feet: Sequence[Vec3]) -> None:
+    """The feet must span an area in plan, or the vertical springs cannot carry a moment."""
+    x0, y0, _ = feet[0]
+    rel = [(x - x0, y - y0) for x, y, _ in feet[1:]]
+    extent = max(math.hypot(dx, dy) for dx, dy in rel)
+    area2 = max(
+        (abs(a[0] * b[1] - a[1] * b[0]) for i, a in enumerate(rel) for b in rel[i + 1 :]),
+        default=0.0,
+    )
+    if extent <= _GEOM_TOL or area2 <= 1e-9 * extent**2:
+        raise t.error(
+            "feet",
+            "the feet are collinear in plan (X, Y), so they cannot support the chassis; "
+            "give at least 3 feet that span an area",
+        )
+
+
+def _supports(t: _Table) -> Supports:
+    if "feet" not in t.data:
+        raise _missing(t, "feet", "m")
+    raw = t.data["feet"]
+    if isinstance(raw, (str, Mapping)) or not isinstance(raw, Sequence) or len(raw) < 3:
+        raise t.error(
+            "feet",
+            f"must be an array of at least 3 points [x, y, z] in m (got {_describe(raw)})",
+        )
+    feet = tuple(_as_vec3(p, t.source, f"{t.key('feet')}[{i}]", "m") for i, p in enumerate(raw))
+    _check_not_collinear(t, feet)
+    return Supports(
+        feet=feet,
+        vertical_stiffness=_number(t, "vertical_stiffness", "N/m", gt=0.0),
+        horizontal_stiffness=_number(t, "horizontal_stiffness", "N/m", gt=0.0),
+        vertical_damping=_number(t, "vertical_damping", "N s/m", ge=0.0),
+        horizontal_damping=_number(t, "horizontal_damping", "N s/m", ge=0.0),
+    )
+
+
+def _upper(t: _Table) -> UpperStructure:
+    return UpperStructure(
+        origin=_vec3(t, "origin", "m"),
+        mass=_number(t, "mass", "kg", gt=0.0),
+        com=_vec3(t, "com", "m"),
+        inertia=_inertia(t, "inertia"),
+    )
+
+
+def _slewing_drive(t: _Table) -> SlewingDrive:
+    return SlewingDrive(
+        stiffness=_number(t, "stiffness", "N m/rad", gt=0.0),
+        damping=_number(t, "damping", "N m s/rad", ge=0.0),
+    )
+
+
+def _sections(t: _Table, length: float) -> tuple[JibSection, ...]:
+    if "sections" not in t.data:
+        raise t.error(
+            "sections",
+            "required; add [[jib.sections]] tables with x_start, x_end, mass_per_length, I_y, I_z",
+        )
+    raw = t.data["sections"]
+    if isinstance(raw, (str, Mapping)) or not isinstance(raw, Sequence) or not raw:
+        raise t.error("sections", f"must be a non-empty array of [[jib.sections]] (got {_describe(raw)})")
+    sections: list[JibSection] = []
+    for i, item in enumerate(raw):
+        s = _open(item, f"{t.path}.sections[{i}]", t.source, _SECTION_KEYS, "[[jib.sections]]")
+        x_start = _number(s, "x_start", "m")
+        x_end = _number(s, "x_end", "m")
+        expected = 0.0 if i == 0 else sections[-1].x_end
+        if abs(x_start - expected) > _GEOM_TOL:
+            if i == 0:
+                reason = f"must be 0: the first section starts at the hinge (got {_fmt(x_start)} m)"
+            else:
+                prev = f"{t.path}.sections[{i - 1}].x_end = {_fmt(expected)} m"
+                kind = "leaves a gap after" if x_start > expected else "overlaps"
+                reason = (
+                    f"{kind} the previous section; must equal {prev} (got {_fmt(x_start)} m; "
+                    "sections must be sorted and contiguous)"
+                )
+            raise s.error("x_start", reason)
+        if not x_end > x_start:
+            raise s.error("x_end", f"must be > x_start = {_fmt(x_start)} m (got {_fmt(x_end)} m)")
+        sections.append(
+            JibSection(
+                x_start=x_start,
+                x_end=x_end,
+                mass_per_length=_number(s, "mass_per_length", "kg/m", gt=0.0),
+                I_y=_number(s, "I_y", "m^4", gt=0.0),
+                I_z=_number(s, "I_z", "m^4", gt=0.0),
+            )
+        )
+    last = sections[-1].x_end
+    if abs(last - length) > _GEOM_TOL:
+        raise ProblemError(
+            t.source,
+            f"{t.path}.sections[{len(sections) - 1}].x_end",
+            f"must equal jib.length = {_fmt(length)} m so that the sections cover the jib "
+            f"(got {_fmt(last)} m)",
+        )
+    return tuple(sections)
+
+
+def _jib(t: _Table) -> Jib:
+    hinge = _vec3(t, "hinge", "m")
+    if abs(hinge[1]) > _GEOM_TOL:
+        raise t.error(
+            "hinge",
+            "y must be 0: the model assumes the hinge O3 and the cylinder pivots A, B in one "
+            f"plane parallel to X2Z2 (got y = {_fmt(hinge[1])} m)",
+        )
+    rigid_mass = _number(t, "rigid_mass", "kg", gt=0.0)
+    rigid_com = _vec3(t, "rigid_com", "m")
+    rigid_inertia = _inertia(t, "rigid_inertia")
+    length = _number(t, "length", "m", gt=0.0)
+    return Jib(
+        hinge=hinge,
+        rigid_mass=rigid_mass,
+        rigid_com=rigid_com,
+        rigid_inertia=rigid_inertia,
+        length=length,
+        youngs_modulus=_number(t, "youngs_modulus", "Pa", gt=0.0),
+        head_mass=_number(t, "head_mass", "kg", ge=0.0),
+        sections=_sections(t, length),
+    )
+
+
+def _cylinder(t: _Table) -> Cylinder:
+    pivots = {}
+    for name, frame in (("pivot_upper", "upper"), ("pivot_jib", "jib")):
+        p = _vec3(t, name, "m")
+        if abs(p[1]) > _GEOM_TOL:
+            raise t.error(
+                name,
+                f"y must be 0 in the {frame} frame: the model assumes O3, A and B in one plane "
+                f"parallel to X2Z2 (got y = {_fmt(p[1])} m)",
+            )
+        pivots[name] = p
+    return Cylinder(
+        pivot_upper=pivots["pivot_upper"],
+        pivot_jib=pivots["pivot_jib"],
+        stiffness=_number(t, "stiffness", "N/m", gt=0.0),
+        damping=_number(t, "damping", "N s/m", ge=0.0),
+        barrel_mass=_number(t, "barrel_mass", "kg", ge=0.0),
+        rod_mass=_number(t, "rod_mass", "kg", ge=0.0),
+        barrel_com_fraction=_number(t, "barrel_com_fraction", "-", ge=0.0, le=1.0),
+        rod_com_fraction=_number(t, "rod_com_fraction", "-", ge=0.0, le=1.0),
+    )
+
+
+def _rope(t: _Table) -> Rope:
+    return Rope(
+        drum=_vec3(t, "drum", "m"),
+        axial_stiffness=_number(t, "axial_stiffness", "N", gt=0.0),
+        damping_constant=_number(t, "damping_constant", "N s", ge=0.0),
+    )
+
+
+def _hoist(t: _Table) -> Hoist:
+    return Hoist(
+        drum_radius=_number(t, "drum_radius", "m", gt=0.0),
+        drum_inertia=_number(t, "drum_inertia", "kg m^2", ge=0.0),
+        stiffness=_number(t, "stiffness", "N m/rad", gt=0.0),
+        damping=_number(t, "damping", "N m s/rad", ge=0.0),
+    )
+
+
+def _load(t: _Table) -> Load:
+    return Load(mass=_number(t, "mass", "kg", gt=0.0))
+
+
+def _initial(t: _Table) -> Initial:
+    luffing, _ = _angle(t, "luffing_angle", gt_deg=0.0, lt_deg=90.0)
+    return Initial(
+        luffing_angle=luffing,
+        load_height=_number(t, "load_height", "m", gt=0.0),
+        slewing_angle=_angle(t, "slewing_angle", default=0.0)[0],
+    )
+
+
+def _manoeuvre(t: _Table, base_dir: Path | None) -> Manoeuvre:
+    profile = _string(t, "profile", default="cycloidal", choices=PROFILES)
+    slew, used = _angle(t, "slew_angle")
+    if slew == 0.0 and profile != "hold":
+        raise t.error(used, f'must be nonzero for profile "{profile}" (use profile = "hold")')
+    duration = _number(t, "duration", "s", gt=0.0)
+    t_end = _number(t, "t_end", "s")
+    if t_end < duration:
+        raise t.error("t_end", f"must be >= manoeuvre.duration = {_fmt(duration)} s (got {_fmt(t_end)} s)")
+    csv: Path | None = None
+    if profile == "csv":
+        if "csv" not in t.data:
+            raise t.error("csv", 'required with profile = "csv"; add csv = "<path of the profile table>"')
+        p = Path(_string(t, "csv", nonempty=True)).expanduser()
+        if not p.is_absolute():
+            p = (base_dir if base_dir is not None else Path.cwd()) / p
+        csv = p.resolve()
+    elif "csv" in t.data:
+        raise t.error("csv", f'only allowed with profile = "csv" (profile is "{profile}")')
+    return Manoeuvre(profile=profile, slew_angle=slew, duration=duration, t_end=t_end, csv=csv)
+
+
+def _limits(t: _Table) -> Limits:
+    return Limits(
+        max_speed=_number(t, "max_speed", "rad/s", gt=0.0),
+        max_acceleration=_number(t, "max_acceleration", "rad/s^2", gt=0.0),
+        max_jerk=_optional_number(t, "max_jerk", "rad/s^3", gt=0.0),
+    )
+
+
+def _model(t: _Table) -> ModelOptions:
+    d = ModelOptions()
+    return ModelOptions(
+        modes_y=_integer(t, "modes_y", default=d.modes_y, ge=0),
+        modes_z=_integer(t, "modes_z", default=d.modes_z, ge=0),
+        fem_elements=_integer(t, "fem_elements", default=d.fem_elements, ge=20),
+    )
+
+
+def _simulation(t: _Table) -> SimulationOptions:
+    d = SimulationOptions()
+    return SimulationOptions(
+        method=_string(t, "method", default=d.method, choices=METHODS),
+        step=_number(t, "step", "s", default=d.step, gt=0.0),
+        rtol=_number(t, "rtol", "-", default=d.rtol, gt=0.0),
+        atol=_number(t, "atol", "-", default=d.atol, gt=0.0),
+        output_step=_number(t, "output_step", "s", default=d.output_step, gt=0.0),
+    )
+
+
+def _check_cylinder_pivots(p: Problem, source: str) -> None:
+    """A and B must be apart at the initial luffing angle (B taken into the upper frame)."""
+    c, s = math.cos(p.initial.luffing_angle), math.sin(p.initial.luffing_angle)
+    bx, _, bz = p.cylinder.pivot_jib
+    hx, _, hz = p.jib.hinge
+    ax, _, az = p.cylinder.pivot_upper
+    dist = math.hypot(hx + bx * c - bz * s - ax, hz + bx * s + bz * c - az)
+    if dist <= _GEOM_TOL:
+        raise ProblemError(
+            source,
+            "cylinder.pivot_jib",
+            "the cylinder pivots A and B coincide at the initial luffing angle; move one of them "
+            f"(|AB| = {dist:.3g} m)",
+        )
+
+
+def _check_tip_above_load(p: Problem, source: str) -> None:
+    tip_z = (
+        p.chassis.com_height
+        + p.upper.origin[2]
+        + p.jib.hinge[2]
+        + p.jib.length * math.sin(p.initial.luffing_angle)
+    )
+    load_z = p.environment.ground_height + p.initial.load_height
+    if not tip_z > load_z + _TIP_CLEARANCE:
+        raise ProblemError(
+            source,
+            "initial.load_height",
+            f"the jib tip (rigid estimate Z = {tip_z:.3f} m = chassis.com_height + upper.origin z "
+            "+ jib.hinge z + jib.length sin(luffing)) must be more than "
+            f"{_TIP_CLEARANCE} m above the load (Z = {load_z:.3f} m); lower the load, raise the "
+            "luffing angle or lengthen the jib",
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# Public API
+# --------------------------------------------------------------------------------------------
+
+
+def problem_from_dict(
+    data: Mapping[str, Any], source: str = "<dict>", base_dir: Path | None = None
+) -> Problem:
+    """Validate a parsed problem and build the frozen :class:`Problem`.
+
+    Parameters
+    ----------
+    data : Mapping
+        Tables as in the TOML file.
+    source : str
+        Label used in error messages (the file path).
+    base_dir : Path, optional
+        Folder against which a relative ``manoeuvre.csv`` is resolved (default: the current
+        directory).
+
+    Raises
+    ------
+    ProblemError
+        At the first invalid, missing or unknown key.
+    """
+    if not isinstance(data, Mapping):
+        raise ProblemError(source, "", f"must be a table of tables (got {_describe(data)})")
+    sections = tuple(_SCHEMA)
+    for name in data:
+        if name not in _SCHEMA:
+            raise ProblemError(
+                source, name, f"unknown table; check the spelling (allowed: {', '.join(sections)})"
+            )
+
+    def table(name: str) -> _Table:
+        if name not in data:
+            if name in _OPTIONAL_TABLES:
+                return _Table({}, name, source)
+            raise ProblemError(source, name, f"required table is missing; add [{name}]")
+        return _open(data[name], name, source, _SCHEMA[name], f"[{name}]")
+
+    meta = table("meta")
+    problem = Problem(
+        name=_string(meta, "name", nonempty=True),
+        description=_string(meta, "description", default=""),
+        environment=_environment(table("environment")),
+        chassis=_chassis(table("chassis")),
+        supports=_supports(table("supports")),
+        upper=_upper(table("upper")),
+        slewing_drive=_slewing_drive(table("slewing_drive")),
+        jib=_jib(table("jib")),
+        cylinder=_cylinder(table("cylinder")),
+        rope=_rope(table("rope")),
+        hoist=_hoist(table("hoist")),
+        load=_load(table("load")),
+        initial=_initial(table("initial")),
+        manoeuvre=_manoeuvre(table("manoeuvre"), base_dir),
+        limits=_limits(table("limits")),
+        model=_model(table("model")),
+        simulation=_simulation(table("simulation")),
+    )
+    _check_cylinder_pivots(problem, source)
+    _check_tip_above_load(problem, source)
+    return problem
+
+
+_LINE_RE = re.compile(r"line (\d+)")
+
+
+def load_problem(path: str | os.PathLike[str]) -> Problem:
+    """Read and validate a TOML problem file.
+
+    Relative paths inside the file (``manoeuvre.csv``) are taken from the file's folder.
+
+    Raises
+    ------
+    ProblemError
+        If the file cannot be read, is not valid TOML, or fails validation.
+    """
+    given = Path(path)
+    source = str(given)
+    try:
+        with given.open("rb") as f:
+            data = tomllib.load(f)
+    except FileNotFoundError:
+        raise ProblemError(
+            source, "", f"file not found; check the path (current directory: {Path.cwd()})"
+        ) from None
+    except OSError as exc:
+        raise ProblemError(source, "", f"cannot read the file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ProblemError(source, "", f"is not UTF-8 text ({exc.reason}); re-save it") from None
+    except tomllib.TOMLDecodeError as exc:
+        m = _LINE_RE.search(str(exc))
+        key = f"line {m.group(1)}" if m else ""
+        raise ProblemError(source, key, f"invalid TOML: {exc}; fix the syntax") from None
+    resolved = given.resolve()
+    problem = problem_from_dict(data, source=source, base_dir=resolved.parent)
+    return replace(problem, source=resolved)
+
+
+def default_problem_path() -> Path:
+    """Path of the reference problem ``<repo>/problems/dut0203_slew90.toml``."""
+    return Path(__file__).resolve().parent.parent / "problems" / "dut0203_slew90.toml"
+
+
+def load_default_problem() -> Problem:
+    """Load the reference problem (DUT 0203 crane, 90 deg slew in 15 s)."""
+    return load_problem(default_problem_path())
+
+
+def problem_to_dict(problem: Problem) -> dict[str, Any]:
+    """The inverse of :func:`problem_from_dict`: tables of plain values, angles as ``*_rad``.
+
+    Defaults are written explicitly; ``limits.max_jerk`` is omitted when None and
+    ``manoeuvre.csv`` when there is no table. ``problem_from_dict(problem_to_dict(p)) == p``.
+    """
+    p = problem
+    manoeuvre: dict[str, Any] = {
+        "profile": p.manoeuvre.profile,
+        "slew_angle_rad": p.manoeuvre.slew_angle,
+        "duration": p.manoeuvre.duration,
+        "t_end": p.manoeuvre.t_end,
+    }
+    if p.manoeuvre.csv is not None:
+        manoeuvre["csv"] = str(p.manoeuvre.csv)
+    limits: dict[str, Any] = {
+        "max_speed": p.limits.max_speed,
+        "max_acceleration": p.limits.max_acceleration,
+    }
+    if p.limits.max_jerk is not None:
+        limits["max_jerk"] = p.limits.max_jerk
+    return {
+        "meta": {"name": p.name, "description": p.description},
+        "environment": {
+            "gravity": p.environment.gravity,
+            "ground_height": p.environment.ground_height,
+            "friction_coefficient": p.environment.friction_coefficient,
+        },
+        "chassis": {
+            "mass": p.chassis.mass,
+            "inertia": list(p.chassis.inertia),
+            "com_height": p.chassis.com_height,
+        },
+        "supports": {
+            "feet": [list(foot) for foot in p.supports.feet],
+            "vertical_stiffness": p.supports.vertical_stiffness,
+            "horizontal_stiffness": p.supports.horizontal_stiffness,
+            "vertical_damping": p.supports.vertical_damping,
+            "horizontal_damping": p.supports.horizontal_damping,
+        },
+        "upper": {
+            "origin": list(p.upper.origin),
+            "mass": p.upper.mass,
+            "com": list(p.upper.com),
+            "inertia": list(p.upper.inertia),
+        },
+        "slewing_drive": {
+            "stiffness": p.slewing_drive.stiffness,
+            "damping": p.slewing_drive.damping,
+        },
+        "jib": {
+            "hinge": list(p.jib.hinge),
+            "rigid_mass": p.jib.rigid_mass,
+            "rigid_com": list(p.jib.rigid_com),
+            "rigid_inertia": list(p.jib.rigid_inertia),
+            "length": p.jib.length,
+            "youngs_modulus": p.jib.youngs_modulus,
+            "head_mass": p.jib.head_mass,
+            "sections": [
+                {
+                    "x_start": s.x_start,
+                    "x_end": s.x_end,
+                    "mass_per_length": s.mass_per_length,
+                    "I_y": s.I_y,
+                    "I_z": s.I_z,
+                }
+                for s in p.jib.sections
+            ],
+        },
+        "cylinder": {
+            "pivot_upper": list(p.cylinder.pivot_upper),
+            "pivot_jib": list(p.cylinder.pivot_jib),
+            "stiffness": p.cylinder.stiffness,
+            "damping": p.cylinder.damping,
+            "barrel_mass": p.cylinder.barrel_mass,
+            "rod_mass": p.cylinder.rod_mass,
+            "barrel_com_fraction": p.cylinder.barrel_com_fraction,
+            "rod_com_fraction": p.cylinder.rod_com_fraction,
+        },
+        "rope": {
+            "drum": list(p.rope.drum),
+            "axial_stiffness": p.rope.axial_stiffness,
+            "damping_constant": p.rope.damping_constant,
+        },
+        "hoist": {
+            "drum_radius": p.hoist.drum_radius,
+            "drum_inertia": p.hoist.drum_inertia,
+            "stiffness": p.hoist.stiffness,
+            "damping": p.hoist.damping,
+        },
+        "load": {"mass": p.load.mass},
+        "initial": {
+            "luffing_angle_rad": p.initial.luffing_angle,
+            "load_height": p.initial.load_height,
+            "slewing_angle_rad": p.initial.slewing_angle,
+        },
+        "manoeuvre": manoeuvre,
+        "limits": limits,
+        "model": {
+            "modes_y": p.model.modes_y,
+            "modes_z": p.model.modes_z,
+            "fem_elements": p.model.fem_elements,
+        },
+        "simulation": {
+            "method": p.simulation.method,
+            "step": p.simulation.step,
+            "rtol": p.simulation.rtol,
+            "atol": p.simulation.atol,
+            "output_step": p.simulation.output_step,
+        },
+    }
+
+
+def _apply_change(data: dict[str, Any], dunder: str, value: object, source: str) -> None:
+    parts = dunder.split("__")
+    dotted = ".".join(parts)
+    section = parts[0]
+    if section not in _SCHEMA:
+        raise ProblemError(source, dotted, f"unknown table {section!r} (allowed: {', '.join(_SCHEMA)})")
+    table: dict[str, Any] = data.setdefault(section, {})
+    allowed: Sequence[str] = _SCHEMA[section]
+    rest = parts[1:]
+    if section == "jib" and len(rest) == 3 and rest[0] == "sections":
+        sections = table["sections"]
+        if not rest[1].isdigit() or int(rest[1]) >= len(sections):
+            raise ProblemError(
+                source,
+                dotted,
+                f"no such section; use jib__sections__<i>__<key> with 0 <= i < {len(sections)}",
+            )
+        dotted = f"jib.sections[{rest[1]}].{rest[2]}"
+        table, allowed, rest = sections[int(rest[1])], _SECTION_KEYS, rest[2:]
+    if len(rest) != 1:
+        raise ProblemError(source, dotted, "must be <table>__<key> (or jib__sections__<i>__<key>)")
+    key = rest[0]
+    angles = _ANGLES.get(section, ())
+    if key in angles:  # the bare field name holds radians, as in the dataclass
+        key = f"{key}_rad"
+    if key not in allowed:
+        raise ProblemError(source, dotted, f"unknown key; check the spelling (allowed: {', '.join(allowed)})")
+    for name in angles:
+        if key in _angle_keys(name):
+            for k in _angle_keys(name):
+                table.pop(k, None)
+    if value is None:  # back to the default, e.g. limits__max_jerk=None
+        table.pop(key, None)
+    else:
+        table[key] = value
+
+
+def with_values(problem: Problem, **changes: Any) -> Problem:
+    """A new, re-validated problem with some values changed.
+
+    Keys are ``<table>__<key>`` (``load__mass=2000.0``, ``manoeuvre__duration=12.0``,
+    ``initial__luffing_angle_deg=45.0``; a bare angle name such as ``manoeuvre__slew_angle``
+    means radians) or ``jib__sections__<i>__<key>``. ``None`` removes a key (its default).
+
+    Raises
+    ------
+    ProblemError
+        For an unknown key or a value that fails validation.
+    """
+    source = str(problem.source) if problem.source is not None else "<dict>"
+    data = problem_to_dict(problem)
+    for dunder, value in changes.items():
+        _apply_change(data, dunder, value, source)
+    base_dir = problem.source.parent if problem.source is not None else None
+    new = problem_from_dict(data, source=source, base_dir=base_dir)
+    return replace(new, source=problem.source)
