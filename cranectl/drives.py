@@ -1,0 +1,753 @@
+"""Drive functions: commanded angle or length of a crane drive versus time.
+
+A drive is phi_w(t) of the slewing drive (rad), alpha_w(t) of the hoist drum (rad) or l(t) of the
+luffing cylinder (m). Every drive gives
+
+* ``expr(t)``: a cheap symbolic CasADi expression (value, d/dt) of an SX or MX time ``t``, used
+  inside the model's integrators and the collocation NLP;
+* ``evaluate(t)``: numpy value, first and second derivative, for plots, limit checks and CSV.
+
+Outside its active interval a profile holds its end values with zero derivatives.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Literal, Protocol, TypeAlias, runtime_checkable
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.interpolate import BSpline, CubicHermiteSpline, CubicSpline, PchipInterpolator
+
+Symbolic: TypeAlias = "ca.SX | ca.MX"
+
+__all__ = [
+    "BSplineDrive",
+    "Cycloidal",
+    "Drive",
+    "Hold",
+    "InfeasibleProfileError",
+    "LimitReport",
+    "ProfileError",
+    "SampledDrive",
+    "Trapezoid",
+    "check_limits",
+    "read_profile_csv",
+    "write_profile_csv",
+]
+
+# Relative slack for comparisons against limits, so that a profile designed exactly at a limit is
+# not reported as violating it because of rounding.
+_REL_TOL = 1e-9
+
+# Piecewise drives with more intervals than this use an indexed lookup for MX times (see
+# _PiecewisePolynomial.expr); below it the step-sum form is as cheap and stays expandable to SX.
+_MX_LOOKUP_MIN_INTERVALS = 32
+
+
+class InfeasibleProfileError(ValueError):
+    """A profile cannot meet its amplitude, duration and drive limits at the same time."""
+
+
+class ProfileError(ValueError):
+    """A drive profile file cannot be read."""
+
+
+@runtime_checkable
+class Drive(Protocol):
+    """Commanded drive coordinate versus time (rad or m; time in s)."""
+
+    def expr(self, t: Symbolic) -> tuple[Symbolic, Symbolic]:
+        """Symbolic (value, d/dt) of the profile at the CasADi time ``t`` (s)."""
+        ...
+
+    def evaluate(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Numeric (value, 1st, 2nd derivative) at the times ``t`` (s)."""
+        ...
+
+    @property
+    def end_time(self) -> float:
+        """Time (s) after which the profile is constant."""
+        ...
+
+
+def _as_float_tuple(values: ArrayLike, name: str) -> tuple[float, ...]:
+    arr = np.asarray(values, dtype=float).ravel()
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    return tuple(float(v) for v in arr)
+
+
+def _check_finite(name: str, value: float) -> None:
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value}")
+
+
+def _check_positive(name: str, value: float) -> None:
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f"{name} must be a positive finite number, got {value}")
+
+
+# ---------------------------------------------------------------------------------------------
+# piecewise polynomials: the common symbolic form of spline and sampled drives
+# ---------------------------------------------------------------------------------------------
+
+
+def _horner_with_derivative(
+    coefficients: Sequence[float] | Sequence[Symbolic], x: Symbolic
+) -> tuple[Symbolic, Symbolic]:
+    """Value and derivative of sum_j c_j x^j (ascending coefficients) in one Horner pass."""
+    value = coefficients[-1]
+    deriv = 0.0 * x
+    for c in coefficients[-2::-1]:
+        deriv = deriv * x + value
+        value = value * x + c
+    return value, deriv
+
+
+@dataclass(frozen=True, eq=False)
+class _PiecewisePolynomial:
+    """Polynomial pieces p_i(t - b_i) on [b_i, b_{i+1}], held constant outside [b_0, b_n].
+
+    ``coefficients[i][j]`` is the coefficient of (t - b_i)^j.
+    """
+
+    breaks: np.ndarray
+    coefficients: np.ndarray
+
+    def expr(self, t: Symbolic) -> tuple[Symbolic, Symbolic]:
+        b = self.breaks
+        c = self.coefficients
+        tc = ca.fmin(ca.fmax(t, b[0]), b[-1])
+        if isinstance(t, ca.MX) and c.shape[0] > _MX_LOOKUP_MIN_INTERVALS:
+            # Long records: a binary search and indexed loads cost O(log n) instead of O(n)
+            # operations, but an MX graph holding them cannot be expanded to SX.
+            k = ca.low(ca.MX(ca.DM(b)), tc)
+            origin = ca.MX(ca.DM(b[:-1]))[k]
+            coef = [ca.MX(ca.DM(c[:, j]))[k] for j in range(c.shape[1])]
+        else:
+            # Select the interval's origin and coefficients as sums of step functions: one
+            # comparison per break and two operations per coefficient; cheaper than one if_else
+            # per interval, and plain arithmetic that SX supports.
+            origin = b[0] + 0.0 * tc
+            coef = [c[0, j] + 0.0 * tc for j in range(c.shape[1])]
+            for i in range(1, c.shape[0]):
+                step = tc >= b[i]
+                origin = origin + (b[i] - b[i - 1]) * step
+                coef = [coef[j] + (c[i, j] - c[i - 1, j]) * step for j in range(c.shape[1])]
+        value, deriv = _horner_with_derivative(coef, tc - origin)
+        inside = ca.logic_and(t >= b[0], t <= b[-1])
+        return value, ca.if_else(inside, deriv, 0.0 * tc)
+
+
+def _taylor_pieces(
+    spline: BSpline | CubicHermiteSpline, breaks: np.ndarray, degree: int
+) -> np.ndarray:
+    """Taylor coefficients of each piece at its left break (right-sided derivatives)."""
+    left = breaks[:-1]
+    return np.column_stack(
+        [np.asarray(spline(left, nu=j)) / math.factorial(j) for j in range(degree + 1)]
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# analytic profiles
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Hold:
+    """Constant drive coordinate ``value`` (rad or m)."""
+
+    value: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check_finite("Hold.value", self.value)
+
+    def expr(self, t: Symbolic) -> tuple[Symbolic, Symbolic]:
+        """Symbolic (value, 0) with the shape of ``t``."""
+        zero = 0.0 * t
+        return zero + self.value, zero
+
+    def evaluate(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(value, 0, 0) with the shape of ``t``."""
+        zero = np.zeros_like(np.asarray(t, dtype=float))
+        return zero + self.value, zero.copy(), zero.copy()
+
+    @property
+    def end_time(self) -> float:
+        """0 s: a hold is constant from the start."""
+        return 0.0
+
+
+@dataclass(frozen=True)
+class Cycloidal:
+    """Cycloidal move from ``start`` by ``amplitude`` (rad or m) in ``duration`` (s) from ``t0``.
+
+    q(t) = start + A (s - sin(2 pi s) / (2 pi)),  s = (t - t0) / T clipped to [0, 1];
+    peak speed 2 A / T at mid-move, peak acceleration 2 pi A / T^2, zero speed and acceleration
+    at both ends.
+    """
+
+    amplitude: float
+    duration: float
+    start: float = 0.0
+    t0: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check_finite("Cycloidal.amplitude", self.amplitude)
+        _check_positive("Cycloidal.duration", self.duration)
+        _check_finite("Cycloidal.start", self.start)
+        _check_finite("Cycloidal.t0", self.t0)
+
+    def expr(self, t: Symbolic) -> tuple[Symbolic, Symbolic]:
+        """Symbolic (value, d/dt); the clipping makes the derivative vanish outside the move."""
+        a, dur = self.amplitude, self.duration
+        s = ca.fmin(ca.fmax((t - self.t0) / dur, 0.0), 1.0)
+        arg = 2.0 * math.pi * s
+        value = self.start + a * (s - ca.sin(arg) / (2.0 * math.pi))
+        deriv = (a / dur) * (1.0 - ca.cos(arg))
+        return value, deriv
+
+    def evaluate(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Numeric (value, 1st, 2nd derivative)."""
+        t = np.asarray(t, dtype=float)
+        a, dur = self.amplitude, self.duration
+        s = np.clip((t - self.t0) / dur, 0.0, 1.0)
+        arg = 2.0 * np.pi * s
+        inside = (s > 0.0) & (s < 1.0)
+        value = self.start + a * (s - np.sin(arg) / (2.0 * np.pi))
+        d1 = (a / dur) * (1.0 - np.cos(arg))
+        d2 = np.where(inside, (2.0 * np.pi * a / dur**2) * np.sin(arg), 0.0)
+        return value, d1, d2
+
+    @property
+    def end_time(self) -> float:
+        """End of the move, t0 + duration (s)."""
+        return self.t0 + self.duration
+
+
+@dataclass(frozen=True)
+class Trapezoid:
+    """Trapezoidal-velocity move reaching ``start + amplitude`` exactly at ``t0 + duration``.
+
+    Accelerates at ``max_acceleration`` a (rad/s^2 or m/s^2) to the cruise speed
+    v = (a T - sqrt(a^2 T^2 - 4 a |A|)) / 2, cruises, and decelerates at a; a triangle when
+    v = a T / 2. Raises `InfeasibleProfileError` if no such v exists or v > ``max_speed``.
+    """
+
+    amplitude: float
+    duration: float
+    max_speed: float
+    max_acceleration: float
+    start: float = 0.0
+    t0: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check_finite("Trapezoid.amplitude", self.amplitude)
+        _check_positive("Trapezoid.duration", self.duration)
+        _check_positive("Trapezoid.max_speed", self.max_speed)
+        _check_positive("Trapezoid.max_acceleration", self.max_acceleration)
+        _check_finite("Trapezoid.start", self.start)
+        _check_finite("Trapezoid.t0", self.t0)
+        a, dur, dist = self.max_acceleration, self.duration, abs(self.amplitude)
+        disc = (a * dur) ** 2 - 4.0 * a * dist
+        infeasible = disc < -_REL_TOL * (a * dur) ** 2
+        if not infeasible:
+            infeasible = self.cruise_speed > self.max_speed * (1.0 + _REL_TOL)
+        if infeasible:
+            t_min = self.minimum_duration(self.amplitude, self.max_speed, self.max_acceleration)
+            raise InfeasibleProfileError(
+                f"trapezoid cannot move {self.amplitude:g} in {dur:g} s with max_speed "
+                f"{self.max_speed:g}/s and max_acceleration {a:g}/s^2; the minimum feasible "
+                f"duration is {t_min:.6g} s: lengthen the duration or raise the limits"
+            )
+
+    @staticmethod
+    def minimum_duration(amplitude: float, max_speed: float, max_acceleration: float) -> float:
+        """Shortest duration (s) of a move by ``amplitude`` within the speed and acceleration
+        limits: a triangle if the speed limit is not reached, else a trapezoid cruising at it."""
+        dist, v, a = abs(amplitude), max_speed, max_acceleration
+        if dist <= v * v / a:
+            return 2.0 * math.sqrt(dist / a)
+        return dist / v + v / a
+
+    @property
+    def cruise_speed(self) -> float:
+        """Magnitude of the cruise speed v (rad/s or m/s)."""
+        a, dur, dist = self.max_acceleration, self.duration, abs(self.amplitude)
+        root = math.sqrt(max((a * dur) ** 2 - 4.0 * a * dist, 0.0))
+        # Rationalised smaller root: no cancellation when the move is short compared with a T^2.
+        return 2.0 * a * dist / (a * dur + root)
+
+    @property
+    def acceleration_time(self) -> float:
+        """Duration (s) of the acceleration (and of the deceleration) phase."""
+        return min(self.cruise_speed / self.max_acceleration, 0.5 * self.duration)
+
+    def expr(self, t: Symbolic) -> tuple[Symbolic, Symbolic]:
+        """Symbolic (value, d/dt) as a sum of clipped ramps (no branches)."""
+        sgn_a = math.copysign(self.max_acceleration, self.amplitude)
+        dur, ta = self.duration, self.acceleration_time
+        u = ca.fmin(ca.fmax(t - self.t0, 0.0), dur)
+        r1 = ca.fmax(u - ta, 0.0)
+        r2 = ca.fmax(u - (dur - ta), 0.0)
+        value = self.start + 0.5 * sgn_a * (u * u - r1 * r1 - r2 * r2)
+        deriv = sgn_a * (u - r1 - r2)
+        return value, deriv
+
+    def evaluate(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Numeric (value, 1st, 2nd derivative); the acceleration jumps at the phase changes."""
+        t = np.asarray(t, dtype=float)
+        sgn_a = math.copysign(self.max_acceleration, self.amplitude)
+        dur, ta = self.duration, self.acceleration_time
+        raw = t - self.t0
+        u = np.clip(raw, 0.0, dur)
+        r1 = np.maximum(u - ta, 0.0)
+        r2 = np.maximum(u - (dur - ta), 0.0)
+        value = self.start + 0.5 * sgn_a * (u * u - r1 * r1 - r2 * r2)
+        d1 = sgn_a * (u - r1 - r2)
+        accel = (raw > 0.0) & (raw < ta)
+        decel = (raw > dur - ta) & (raw < dur)
+        d2 = sgn_a * (accel.astype(float) - decel.astype(float))
+        return value, d1, d2
+
+    @property
+    def end_time(self) -> float:
+        """End of the move, t0 + duration (s)."""
+        return self.t0 + self.duration
+
+
+# ---------------------------------------------------------------------------------------------
+# B-spline drive
+# ---------------------------------------------------------------------------------------------
+
+
+def _cox_de_boor(knots: np.ndarray, degree: int, t: np.ndarray) -> np.ndarray:
+    """B-spline basis (len(t), len(knots) - degree - 1) for t inside [knots[0], knots[-1]]."""
+    m = knots.size
+    basis = ((knots[:-1] <= t[:, None]) & (t[:, None] < knots[1:])).astype(float)
+    # The right end belongs to the last non-empty interval (closed on the right).
+    last = int(np.nonzero(knots[:-1] < knots[1:])[0][-1])
+    basis[t >= knots[-1], :] = 0.0
+    basis[t >= knots[-1], last] = 1.0
+    for d in range(1, degree + 1):
+        n = m - 1 - d
+        left_den = knots[d : d + n] - knots[:n]
+        right_den = knots[d + 1 : d + 1 + n] - knots[1 : 1 + n]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w_left = np.where(left_den > 0, (t[:, None] - knots[:n]) / left_den, 0.0)
+            w_right = np.where(
+                right_den > 0, (knots[d + 1 : d + 1 + n] - t[:, None]) / right_den, 0.0
+            )
+        basis = w_left * basis[:, :n] + w_right * basis[:, 1 : n + 1]
+    return basis
+
+
+@dataclass(frozen=True)
+class BSplineDrive:
+    """Clamped B-spline drive on [knots[0], knots[-1]] (s); coefficients in rad or m.
+
+    The value at the ends equals the first and last coefficient; outside the knot span the drive
+    holds them with zero derivatives (C^1 only if the spline's end slopes are zero, which the
+    optimiser imposes). ``degree`` >= 2 and interior knot multiplicity <= degree - 1 keep the
+    drive C^1 inside.
+    """
+
+    knots: tuple[float, ...]
+    coefficients: tuple[float, ...]
+    degree: int
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "knots", _as_float_tuple(self.knots, "BSplineDrive.knots"))
+        object.__setattr__(
+            self, "coefficients", _as_float_tuple(self.coefficients, "BSplineDrive.coefficients")
+        )
+        _validate_knots(np.asarray(self.knots), self.degree)
+        if len(self.knots) != len(self.coefficients) + self.degree + 1:
+            raise ValueError(
+                f"BSplineDrive needs len(knots) == len(coefficients) + degree + 1, got "
+                f"{len(self.knots)} knots, {len(self.coefficients)} coefficients, "
+                f"degree {self.degree}; build the knots with BSplineDrive.clamped_knots"
+            )
+
+    @staticmethod
+    def clamped_knots(t0: float, t1: float, n_coefficients: int, degree: int) -> tuple[float, ...]:
+        """Clamped knot vector on [t0, t1] (s) with uniform interior knots."""
+        if not (math.isfinite(t0) and math.isfinite(t1) and t1 > t0):
+            raise ValueError(f"clamped_knots needs finite t0 < t1, got t0={t0}, t1={t1}")
+        if degree < 0 or n_coefficients < degree + 1:
+            raise ValueError(
+                f"clamped_knots needs n_coefficients >= degree + 1 >= 1, got "
+                f"n_coefficients={n_coefficients}, degree={degree}"
+            )
+        inner = np.linspace(t0, t1, n_coefficients - degree + 1)
+        return tuple([float(t0)] * degree + [float(x) for x in inner] + [float(t1)] * degree)
+
+    @staticmethod
+    def basis(knots: ArrayLike, degree: int, t: ArrayLike, derivative: int = 0) -> np.ndarray:
+        """Design matrix (len(t), n_coefficients): ``basis @ coefficients`` is the drive's
+        ``derivative``-th time derivative at ``t`` (s), including the hold outside the knot span.
+        """
+        k = np.asarray(knots, dtype=float).ravel()
+        _validate_knots(k, degree, require_c1=False)
+        if derivative < 0:
+            raise ValueError(f"derivative must be >= 0, got {derivative}")
+        tt = np.atleast_1d(np.asarray(t, dtype=float)).ravel()
+        n = k.size - degree - 1
+        inside = (tt >= k[0]) & (tt <= k[-1])
+        out = np.zeros((tt.size, n))
+        if derivative == 0:
+            out[tt < k[0], 0] = 1.0
+            out[tt > k[-1], n - 1] = 1.0
+        if derivative > degree or not np.any(inside):
+            return out
+        # d/dt sum c_i B_{i,p} = sum c'_i B_{i,p-1} on knots[1:-1], c'_i = p (c_{i+1} - c_i) / dk,
+        # so the r-th derivative is a lower-degree basis times a chain of difference matrices.
+        chain = np.eye(n)
+        kk, p = k, degree
+        for _ in range(derivative):
+            nn = kk.size - p - 1
+            span = kk[p + 1 : p + nn] - kk[1:nn]
+            with np.errstate(divide="ignore"):
+                scale = np.where(span > 0, p / span, 0.0)
+            diff = np.zeros((nn - 1, nn))
+            idx = np.arange(nn - 1)
+            diff[idx, idx] = -scale
+            diff[idx, idx + 1] = scale
+            chain = diff @ chain
+            kk, p = kk[1:-1], p - 1
+        out[inside] = _cox_de_boor(kk, p, tt[inside]) @ chain
+        return out
+
+    def design_matrix(self, t: ArrayLike, derivative: int = 0) -> np.ndarray:
+        """`basis` with this drive's knots and degree."""
+        return self.basis(self.knots, self.degree, t, derivative)
+
+    @cached_property
+    def _spline(self) -> BSpline:
+        return BSpline(np.asarray(self.knots), np.asarray(self.coefficients), self.degree)
+
+    @cached_property
+    def _pieces(self) -> _PiecewisePolynomial:
+        breaks = np.unique(np.asarray(self.knots))
+        return _PiecewisePolynomial(breaks, _taylor_pieces(self._spline, breaks, self.degree))
+
+    def expr(self, t: Symbolic) -> tuple[Symbolic, Symbolic]:
+        """Symbolic (value, d/dt) from the per-interval polynomial form."""
+        return self._pieces.expr(t)
+
+    def evaluate(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Numeric (value, 1st, 2nd derivative) by scipy's BSpline."""
+        t = np.asarray(t, dtype=float)
+        lo, hi = self.knots[0], self.knots[-1]
+        tc = np.clip(t, lo, hi)
+        inside = (t >= lo) & (t <= hi)
+        spl = self._spline
+        value = spl(tc)
+        d1 = np.where(inside, spl(tc, nu=1), 0.0)
+        d2 = np.where(inside, spl(tc, nu=2), 0.0)
+        return value, d1, d2
+
+    @property
+    def end_time(self) -> float:
+        """Last knot (s)."""
+        return self.knots[-1]
+
+
+def _validate_knots(knots: np.ndarray, degree: int, require_c1: bool = True) -> None:
+    if not isinstance(degree, (int, np.integer)) or degree < (2 if require_c1 else 0):
+        raise ValueError(
+            f"B-spline degree must be an integer >= {2 if require_c1 else 0} (C^1 drive), "
+            f"got {degree!r}"
+        )
+    if knots.size < 2 * (degree + 1):
+        raise ValueError(
+            f"a clamped B-spline of degree {degree} needs at least {2 * (degree + 1)} knots, "
+            f"got {knots.size}"
+        )
+    if not np.all(np.isfinite(knots)) or np.any(np.diff(knots) < 0):
+        raise ValueError(f"knots must be finite and non-decreasing, got {knots.tolist()}")
+    if not (np.all(knots[: degree + 1] == knots[0]) and np.all(knots[-degree - 1 :] == knots[-1])):
+        raise ValueError(
+            f"knots must be clamped (first and last knot repeated degree + 1 = {degree + 1} "
+            "times); build them with BSplineDrive.clamped_knots"
+        )
+    if knots[0] >= knots[-1]:
+        raise ValueError(f"knot span must be positive, got [{knots[0]}, {knots[-1]}]")
+    if require_c1:
+        interior = knots[degree + 1 : -degree - 1]
+        _, counts = np.unique(interior, return_counts=True)
+        if counts.size and counts.max() > degree - 1:
+            raise ValueError(
+                f"an interior knot repeated {counts.max()} times makes a degree-{degree} drive "
+                f"lose C^1 continuity; repeat interior knots at most {degree - 1} times"
+            )
+
+
+# ---------------------------------------------------------------------------------------------
+# sampled drive
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SampledDrive:
+    """Piecewise cubic Hermite drive through samples ``value`` (rad or m) at times ``t`` (s).
+
+    With ``rate`` (rad/s or m/s) the cubic pieces match value and rate at every sample; without,
+    the rates come from a not-a-knot cubic spline (``method="cubic"``, C^2, 4th order) or from
+    PCHIP (``method="pchip"``, no overshoot, C^1). The SX expression costs about 15 operations
+    per sample interval; for an MX time with more than 32 intervals it is a binary search
+    (cheap, but the MX graph can then not be expanded to SX).
+    """
+
+    t: tuple[float, ...]
+    value: tuple[float, ...]
+    rate: tuple[float, ...] | None = None
+    method: Literal["cubic", "pchip"] = "cubic"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "t", _as_float_tuple(self.t, "SampledDrive.t"))
+        object.__setattr__(self, "value", _as_float_tuple(self.value, "SampledDrive.value"))
+        if self.rate is not None:
+            object.__setattr__(self, "rate", _as_float_tuple(self.rate, "SampledDrive.rate"))
+        n = len(self.t)
+        if n < 2:
+            raise ValueError(f"SampledDrive needs at least 2 samples, got {n}")
+        if len(self.value) != n or (self.rate is not None and len(self.rate) != n):
+            raise ValueError(
+                f"SampledDrive needs equally long t, value and rate, got {n}, "
+                f"{len(self.value)}, {None if self.rate is None else len(self.rate)}"
+            )
+        steps = np.diff(self.t)
+        if np.any(steps <= 0):
+            i = int(np.nonzero(steps <= 0)[0][0])
+            raise ValueError(
+                f"SampledDrive.t must be strictly increasing; sample {i + 1} (t={self.t[i + 1]}) "
+                f"does not follow sample {i} (t={self.t[i]})"
+            )
+        if self.method not in ("cubic", "pchip"):
+            raise ValueError(f"SampledDrive.method must be 'cubic' or 'pchip', got {self.method!r}")
+
+    @cached_property
+    def _hermite(self) -> CubicHermiteSpline:
+        t, y = np.asarray(self.t), np.asarray(self.value)
+        if self.rate is not None:
+            rate = np.asarray(self.rate)
+        elif self.method == "pchip":
+            rate = PchipInterpolator(t, y)(t, 1)
+        else:
+            rate = CubicSpline(t, y)(t, 1)
+        return CubicHermiteSpline(t, y, rate)
+
+    @cached_property
+    def _pieces(self) -> _PiecewisePolynomial:
+        t = np.asarray(self.t)
+        y = np.asarray(self.value)
+        m = self._hermite(t, 1)
+        h = np.diff(t)
+        slope = np.diff(y) / h
+        coefficients = np.column_stack(
+            [
+                y[:-1],
+                m[:-1],
+                (3.0 * slope - 2.0 * m[:-1] - m[1:]) / h,
+                (m[:-1] + m[1:] - 2.0 * slope) / h**2,
+            ]
+        )
+        return _PiecewisePolynomial(t, coefficients)
+
+    def expr(self, t: Symbolic) -> tuple[Symbolic, Symbolic]:
+        """Symbolic (value, d/dt) from the cubic Hermite pieces."""
+        return self._pieces.expr(t)
+
+    def evaluate(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Numeric (value, 1st, 2nd derivative) by scipy's CubicHermiteSpline."""
+        t = np.asarray(t, dtype=float)
+        lo, hi = self.t[0], self.t[-1]
+        tc = np.clip(t, lo, hi)
+        inside = (t >= lo) & (t <= hi)
+        herm = self._hermite
+        return (
+            herm(tc),
+            np.where(inside, herm(tc, 1), 0.0),
+            np.where(inside, herm(tc, 2), 0.0),
+        )
+
+    @property
+    def end_time(self) -> float:
+        """Last sample time (s)."""
+        return self.t[-1]
+
+
+# ---------------------------------------------------------------------------------------------
+# CSV
+# ---------------------------------------------------------------------------------------------
+
+
+def read_profile_csv(path: str | os.PathLike[str], column: str = "phi_w") -> SampledDrive:
+    """Read a drive profile from a CSV file with a header row.
+
+    Columns ``t`` (s) and ``column`` (rad or m) are required, ``<column>_dot`` (per s) is used
+    if present; other columns are ignored. Raises `ProfileError` naming file, line and column.
+    """
+    p = Path(path)
+    rate_col = f"{column}_dot"
+    try:
+        handle = p.open(newline="", encoding="utf-8")
+    except FileNotFoundError:
+        raise ProfileError(f"{p}: file not found; check the path") from None
+    except OSError as exc:
+        raise ProfileError(f"{p}: cannot open ({exc.strerror}); check the path") from None
+    with handle:
+        reader = csv.reader(handle)
+        header = next(reader, None)
+        if header is None:
+            raise ProfileError(f"{p}: file is empty; write a header line such as 't,{column}'")
+        names = [h.strip() for h in header]
+        for needed in ("t", column):
+            if needed not in names:
+                raise ProfileError(
+                    f"{p}: line 1: no column '{needed}' in the header {names}; "
+                    f"the file needs columns 't' and '{column}'"
+                )
+        wanted = ["t", column] + ([rate_col] if rate_col in names else [])
+        index = {name: names.index(name) for name in wanted}
+        data: dict[str, list[float]] = {name: [] for name in wanted}
+        lines: list[int] = []
+        for row in reader:
+            if not any(cell.strip() for cell in row):
+                continue
+            line = reader.line_num
+            for name in wanted:
+                j = index[name]
+                if j >= len(row) or not row[j].strip():
+                    raise ProfileError(
+                        f"{p}: line {line}, column '{name}': missing value; "
+                        "fill every cell of the needed columns"
+                    )
+                cell = row[j].strip()
+                try:
+                    x = float(cell)
+                except ValueError:
+                    raise ProfileError(
+                        f"{p}: line {line}, column '{name}': {cell!r} is not a number; "
+                        "write a decimal number such as 0.25"
+                    ) from None
+                if not math.isfinite(x):
+                    raise ProfileError(
+                        f"{p}: line {line}, column '{name}': {cell!r} is not finite; "
+                        "replace it by a finite number"
+                    )
+                data[name].append(x)
+            lines.append(line)
+    if len(lines) < 2:
+        raise ProfileError(
+            f"{p}: {len(lines)} data row(s); a profile needs at least 2 rows below the header"
+        )
+    t = np.asarray(data["t"])
+    bad = np.nonzero(np.diff(t) <= 0)[0]
+    if bad.size:
+        i = int(bad[0])
+        raise ProfileError(
+            f"{p}: line {lines[i + 1]}, column 't': t = {t[i + 1]!r} does not exceed "
+            f"t = {t[i]!r} on line {lines[i]}; times must be strictly increasing"
+        )
+    rate = tuple(data[rate_col]) if rate_col in data else None
+    return SampledDrive(t=tuple(data["t"]), value=tuple(data[column]), rate=rate)
+
+
+def write_profile_csv(
+    path: str | os.PathLike[str], drive: Drive, t: ArrayLike, column: str = "phi_w"
+) -> None:
+    """Write ``t`` (s) and the drive's value, rate and acceleration to a CSV file atomically.
+
+    Columns: t, <column>, <column>_dot, <column>_ddot; full precision, so that
+    `read_profile_csv` reproduces the samples exactly.
+    """
+    tt = np.asarray(t, dtype=float).ravel()
+    if tt.size < 2 or not np.all(np.isfinite(tt)) or np.any(np.diff(tt) <= 0):
+        raise ValueError("write_profile_csv needs at least 2 finite, strictly increasing times")
+    value, d1, d2 = (np.broadcast_to(a, tt.shape) for a in drive.evaluate(tt))
+    p = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=p.parent if str(p.parent) else ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="", encoding="utf-8") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(["t", column, f"{column}_dot", f"{column}_ddot"])
+            for row in zip(tt, value, d1, d2, strict=True):
+                writer.writerow([repr(float(x)) for x in row])
+        os.replace(tmp, p)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+# ---------------------------------------------------------------------------------------------
+# limits
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LimitReport:
+    """Peaks of |speed|, |acceleration|, |jerk| (per s, s^2, s^3) and the limits they exceed."""
+
+    peak_speed: float
+    peak_acceleration: float
+    peak_jerk: float
+    ok: bool
+    violations: tuple[str, ...]
+
+
+def check_limits(
+    drive: Drive,
+    t_end: float,
+    max_speed: float,
+    max_acceleration: float,
+    max_jerk: float | None = None,
+    dt: float = 1e-3,
+) -> LimitReport:
+    """Sample the drive on [0, ``t_end``] (s) every ~``dt`` (s) and compare with its limits.
+
+    The jerk is the finite difference of the sampled acceleration, so an acceleration jump shows
+    as a jerk of about jump / dt.
+    """
+    _check_positive("t_end", t_end)
+    _check_positive("dt", dt)
+    _check_positive("max_speed", max_speed)
+    _check_positive("max_acceleration", max_acceleration)
+    if max_jerk is not None:
+        _check_positive("max_jerk", max_jerk)
+    n = max(math.ceil(t_end / dt), 1) + 1
+    t = np.linspace(0.0, t_end, n)
+    _, d1, d2 = drive.evaluate(t)
+    d1, d2 = np.broadcast_to(d1, t.shape), np.broadcast_to(d2, t.shape)
+    jerk = np.abs(np.diff(d2)) / np.diff(t)
+    checks = [
+        ("speed", np.abs(d1), t, max_speed),
+        ("acceleration", np.abs(d2), t, max_acceleration),
+    ]
+    if max_jerk is not None:
+        checks.append(("jerk", jerk, 0.5 * (t[1:] + t[:-1]), max_jerk))
+    violations = []
+    for name, mag, times, limit in checks:
+        k = int(np.argmax(mag))
+        if mag[k] > limit * (1.0 + _REL_TOL):
+            violations.append(
+                f"peak {name} {mag[k]:.6g} exceeds the limit {limit:.6g} at t = {times[k]:.6g} s"
+            )
+    return LimitReport(
+        peak_speed=float(np.max(np.abs(d1))),
+        peak_acceleration=float(np.max(np.abs(d2))),
+        peak_jerk=float(np.max(jerk)),
+        ok=not violations,
+        violations=tuple(violations),
+    )

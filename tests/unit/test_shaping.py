@@ -1,0 +1,166 @@
+"""Tests of cranectl.shaping: shaper formulas and residual vibration of a simulated oscillator."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from cranectl.drives import Drive, InfeasibleProfileError, Trapezoid, check_limits
+from cranectl.shaping import (
+    ShapedDrive,
+    Shaper,
+    residual_vibration,
+    shaped_trapezoid,
+    zv,
+    zvd,
+)
+
+F_DESIGN = 0.5  # Hz
+BASE = Trapezoid(amplitude=1.0, duration=3.0, max_speed=10.0, max_acceleration=2.0)
+
+
+def _residual_amplitude(drive: Drive, frequency_hz: float, damping: float, t_end: float) -> float:
+    """Amplitude of free vibration left in x'' + 2 zeta w x' + w^2 x = w^2 u(t) at t_end (s)."""
+    w = 2 * math.pi * frequency_hz
+    wd = w * math.sqrt(1 - damping**2)
+
+    def rhs(t: float, y: np.ndarray) -> list[float]:
+        u = float(drive.evaluate(t)[0])
+        return [y[1], w * w * (u - y[0]) - 2 * damping * w * y[1]]
+
+    sol = solve_ivp(rhs, (0.0, t_end), [0.0, 0.0], method="DOP853", rtol=1e-10, atol=1e-12)
+    x, v = sol.y[:, -1]
+    rest = float(drive.evaluate(t_end)[0])
+    y = x - rest
+    # y = e^{-zeta w t} (a cos wd t + b sin wd t): current envelope amplitude
+    return math.hypot(y, (v + damping * w * y) / wd)
+
+
+def test_zv_zvd_formulas() -> None:
+    f, zeta = 0.8, 0.1
+    k = math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
+    half = 1 / (2 * f * math.sqrt(1 - zeta**2))
+    s = zv(f, zeta)
+    np.testing.assert_allclose(s.times, [0.0, half])
+    np.testing.assert_allclose(s.amplitudes, [1 / (1 + k), k / (1 + k)])
+    d = zvd(f, zeta)
+    np.testing.assert_allclose(d.times, [0.0, half, 2 * half])
+    np.testing.assert_allclose(d.amplitudes, np.array([1, 2 * k, k * k]) / (1 + k) ** 2)
+    assert d.duration == pytest.approx(2 * s.duration)
+    assert zv(f).amplitudes == (0.5, 0.5)
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.05, 0.2])
+def test_residual_vibration_formula(zeta: float) -> None:
+    f = np.array([0.6, 0.8, 1.0, 1.25])
+    assert residual_vibration(zv(1.0, zeta), 1.0, zeta) == pytest.approx(0.0, abs=1e-14)
+    assert residual_vibration(zvd(1.0, zeta), 1.0, zeta) == pytest.approx(0.0, abs=1e-14)
+    assert residual_vibration(Shaper((0.0,), (1.0,)), f, zeta) == pytest.approx(1.0)
+    if zeta == 0.0:
+        # undamped closed forms: |cos(pi f / (2 f0))| and its square
+        np.testing.assert_allclose(
+            residual_vibration(zv(1.0), f), np.abs(np.cos(np.pi * f / 2)), atol=1e-15
+        )
+        np.testing.assert_allclose(
+            residual_vibration(zvd(1.0), f), np.cos(np.pi * f / 2) ** 2, atol=1e-15
+        )
+    # ZVD also has zero slope at the design frequency; ZV has a V-shaped notch (slope pi/2 undamped)
+    h = 1e-4
+    zv_slope = residual_vibration(zv(1.0, zeta), 1 + h, zeta) / h
+    zvd_slope = residual_vibration(zvd(1.0, zeta), 1 + h, zeta) / h
+    assert zv_slope > 0.5
+    if zeta == 0.0:
+        assert zv_slope == pytest.approx(math.pi / 2, rel=1e-3)
+    assert zvd_slope < 1e-3
+
+
+@pytest.mark.parametrize("make", [zv, zvd])
+@pytest.mark.parametrize(("zeta", "error"), [(0.0, 1.0), (0.0, 0.8), (0.1, 1.0), (0.1, 1.2)])
+def test_simulated_residual_vibration_matches_theory(make, zeta: float, error: float) -> None:
+    shaper = make(F_DESIGN, zeta)
+    f_true = error * F_DESIGN
+    t_end = BASE.end_time + shaper.duration + 1.3
+    unshaped = _residual_amplitude(BASE, f_true, zeta, t_end)
+    shaped = _residual_amplitude(ShapedDrive(BASE, shaper), f_true, zeta, t_end)
+    assert unshaped > 0.02  # the unshaped move leaves a vibration worth removing
+    # both decay as e^{-zeta w t}; the ratio is V e^{zeta w t_n}
+    w = 2 * math.pi * f_true
+    expected = residual_vibration(shaper, f_true, zeta) * math.exp(zeta * w * shaper.duration)
+    assert shaped / unshaped == pytest.approx(expected, abs=1e-6)
+    if error == 1.0:
+        assert shaped / unshaped < 1e-6
+
+
+def test_zvd_less_sensitive_than_zv_to_frequency_error() -> None:
+    for error in (0.8, 1.2):
+        f_true = error * F_DESIGN
+        t_end = 12.0
+        res = {
+            make.__name__: _residual_amplitude(
+                ShapedDrive(BASE, make(F_DESIGN)), f_true, 0.0, t_end
+            )
+            for make in (zv, zvd)
+        }
+        unshaped = _residual_amplitude(BASE, f_true, 0.0, t_end)
+        assert res["zvd"] < 0.5 * res["zv"] < 0.5 * unshaped
+
+
+def test_shaped_drive_keeps_amplitude_and_end_time() -> None:
+    shaper = zvd(F_DESIGN, 0.05)
+    drive = ShapedDrive(BASE, shaper)
+    assert drive.end_time == pytest.approx(BASE.end_time + shaper.duration)
+    v, d1, d2 = drive.evaluate(np.array([0.0, drive.end_time, drive.end_time + 5.0]))
+    np.testing.assert_allclose(v, [0.0, 1.0, 1.0], atol=1e-14)
+    np.testing.assert_allclose(d1, 0.0, atol=1e-14)
+    np.testing.assert_allclose(d2, 0.0, atol=1e-14)
+
+
+@pytest.mark.parametrize("make", [zv, zvd])
+def test_shaped_trapezoid_ends_at_duration_within_limits(make) -> None:
+    amp, dur, vmax, amax = math.pi / 2, 24.0, 0.21, 0.1
+    shaper = make(1 / 7.5, 0.02)
+    drive = shaped_trapezoid(amp, dur, vmax, amax, shaper, start=0.3)
+    assert drive.end_time == pytest.approx(dur)
+    v, d1, _ = drive.evaluate(np.array([0.0, dur, dur + 10.0]))
+    np.testing.assert_allclose(v, [0.3, 0.3 + amp, 0.3 + amp], atol=1e-12)
+    np.testing.assert_allclose(d1, 0.0, atol=1e-14)
+    report = check_limits(drive, dur + 1.0, vmax, amax)
+    assert report.ok, report.violations
+    # shaping smooths the acceleration: its peak stays at or below the base's
+    assert report.peak_acceleration <= amax * (1 + 1e-12)
+
+
+def test_shaped_trapezoid_infeasible() -> None:
+    with pytest.raises(InfeasibleProfileError, match="shaper lasts"):
+        shaped_trapezoid(1.0, 1.0, 1.0, 1.0, zvd(0.5))
+    # 20 s alone would do (min 9.58 s), but ZVD at 1/7.5 Hz takes 7.5 s of them and more is needed
+    t_min = Trapezoid.minimum_duration(math.pi / 2, 0.21, 0.1)
+    with pytest.raises(InfeasibleProfileError, match=f"{t_min + 7.5:.6g}"):
+        shaped_trapezoid(math.pi / 2, t_min + 7.4, 0.21, 0.1, zvd(1 / 7.5))
+    shaped_trapezoid(math.pi / 2, t_min + 7.5 + 1e-9, 0.21, 0.1, zvd(1 / 7.5))
+
+
+@pytest.mark.parametrize(
+    ("times", "amps", "match"),
+    [
+        ((0.0, 1.0), (0.5, 0.6), "sum to 1"),
+        ((0.0, 1.0), (1.0,), "equally many"),
+        ((0.0, 2.0, 1.0), (0.3, 0.3, 0.4), "non-decreasing"),
+        ((-1.0, 1.0), (0.5, 0.5), ">= 0"),
+    ],
+)
+def test_shaper_rejects_bad_input(
+    times: tuple[float, ...], amps: tuple[float, ...], match: str
+) -> None:
+    with pytest.raises(ValueError, match=match):
+        Shaper(times, amps)
+
+
+def test_shaper_functions_reject_bad_parameters() -> None:
+    with pytest.raises(ValueError, match="frequency"):
+        zv(0.0)
+    with pytest.raises(ValueError, match="damping"):
+        zvd(1.0, 1.0)
