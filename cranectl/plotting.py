@@ -1,0 +1,253 @@
+"""The paper's figure set (Figs. 8 to 15) from simulation results, matplotlib's object API only.
+
+Figures are built on `matplotlib.figure.Figure` with an Agg canvas, so no pyplot state or backend
+selection is involved and everything runs headless. Several results are overlaid, each labelled
+by its key; the first one is drawn emphasised, and the end T of the slew is marked by a dashed
+vertical line.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from cranectl.results import atomic_write_bytes
+from cranectl.trajectory import SimulationResult
+
+__all__ = ["FIGURES", "figure", "plot_figures"]
+
+FIGURES: tuple[tuple[str, str], ...] = (
+    ("fig08_drive", "Drive function of the slewing motion"),
+    ("fig09_eta", "Dynamic coefficient of the rope force"),
+    ("fig10_load_path", "Trajectory of the load, horizontal projection"),
+    ("fig11_tip_path", "Trajectory of the jib tip G, horizontal projection"),
+    ("fig12_eta_s", "Dynamic coefficient of the luffing-cylinder force"),
+    ("fig13_chassis_z", "Vertical displacement of the chassis"),
+    ("fig14_chassis_y", "Coordinate y of the chassis"),
+    ("fig15_chassis_rx", "Rotation of the chassis about the 0X axis"),
+)
+_TITLES = dict(FIGURES)
+
+_COLOURS = ("#1f4e99", "#d1495b", "#2e933c", "#edae49", "#7b2d8b", "#00798c", "#6b4226", "#555555")
+# The emphasised curve is wide and drawn below the thin ones, so identical curves stay visible.
+_EMPHASIS = {"linewidth": 2.6, "zorder": 2, "alpha": 0.85}
+_NORMAL = {"linewidth": 1.2, "zorder": 3}
+_T_LINE = {"color": "0.35", "linestyle": "--", "linewidth": 1.0, "zorder": 1}
+
+
+def _style(i: int) -> dict[str, object]:
+    return {"color": _COLOURS[i % len(_COLOURS)], **(_EMPHASIS if i == 0 else _NORMAL)}
+
+
+def _output(result: SimulationResult, name: str) -> np.ndarray:
+    try:
+        return np.asarray(result.outputs[name], dtype=float)
+    except KeyError:
+        raise KeyError(f"simulation result has no output {name!r} needed for plotting") from None
+
+
+def _new_figure(
+    rows: int = 1, cols: int = 1, size: tuple[float, float] = (8.0, 4.5)
+) -> tuple[Figure, list]:
+    fig = Figure(figsize=size, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, squeeze=False)
+    return fig, [ax for row in axes for ax in row]
+
+
+def _mark_slew_end(ax: Axes, results: Mapping[str, SimulationResult]) -> None:
+    ends = sorted({float(r.slew_end) for r in results.values() if np.isfinite(r.slew_end)})
+    for i, t_end in enumerate(ends):
+        label = None
+        if i == 0:
+            label = f"end of slew T = {t_end:g} s" if len(ends) == 1 else "end of slew T"
+        ax.axvline(t_end, label=label, **_T_LINE)
+
+
+def _time_axes(ax: Axes, ylabel: str) -> None:
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.margins(x=0)
+    # An offset such as "+1.2e3" on the y axis is easily missed; show the plain values.
+    ax.ticklabel_format(axis="y", useOffset=False)
+
+
+def _time_plot(
+    results: Mapping[str, SimulationResult],
+    name: str,
+    ylabel: str,
+    signal: Callable[[SimulationResult], np.ndarray],
+    reference: float | None = None,
+) -> Figure:
+    fig, (ax,) = _new_figure()
+    if reference is not None:
+        ax.axhline(reference, color="0.6", linewidth=0.8, zorder=1)
+    for i, (key, r) in enumerate(results.items()):
+        ax.plot(r.t, signal(r), label=key, **_style(i))
+    _mark_slew_end(ax, results)
+    _time_axes(ax, ylabel)
+    ax.legend(loc="best", fontsize="small", framealpha=0.9)
+    fig.suptitle(_TITLES[name])
+    return fig
+
+
+def _drive(results: Mapping[str, SimulationResult]) -> Figure:
+    fig, (ax_angle, ax_rate) = _new_figure(2, 1, size=(8.0, 6.0))
+    ax_rate.sharex(ax_angle)
+    for i, (key, r) in enumerate(results.items()):
+        ax_angle.plot(r.t, np.degrees(r.inputs[:, 0]), label=key, **_style(i))
+        ax_rate.plot(r.t, np.degrees(r.inputs[:, 1]), label=key, **_style(i))
+    for ax in (ax_angle, ax_rate):
+        _mark_slew_end(ax, results)
+    _time_axes(ax_angle, r"slewing angle $\varphi_w$ (deg)")
+    _time_axes(ax_rate, r"slewing rate $\dot\varphi_w$ (deg/s)")
+    ax_angle.tick_params(labelbottom=False)
+    ax_angle.set_xlabel("")
+    ax_angle.legend(loc="best", fontsize="small", framealpha=0.9)
+    fig.suptitle(_TITLES["fig08_drive"])
+    return fig
+
+
+def _path(results: Mapping[str, SimulationResult], name: str, output: str, point: str) -> Figure:
+    """Horizontal path y(x) of a point: whole run left, final stage t >= T magnified right."""
+    fig, (ax_all, ax_end) = _new_figure(1, 2, size=(11.0, 5.2))
+    first = next(iter(results.values()))
+    first_xy = _output(first, output)[:, :2]
+    # The magnified panel is in mm about the mean final position of the first result, so that
+    # millimetre oscillations stay readable at a radius of metres.
+    final_first = first.t >= first.slew_end
+    ref = first_xy[final_first].mean(axis=0) if final_first.any() else first_xy[-1]
+    for i, (key, r) in enumerate(results.items()):
+        xy = _output(r, output)[:, :2]
+        style = _style(i)
+        ax_all.plot(xy[:, 0], xy[:, 1], label=key, **style)
+        ax_all.plot(*xy[0], marker="o", ms=7, mfc="white", mec=style["color"], ls="none", zorder=4)
+        ax_all.plot(*xy[-1], marker="s", ms=6, color=style["color"], ls="none", zorder=4)
+        final = r.t >= r.slew_end
+        rel = (xy[final] - ref) * 1e3
+        ax_end.plot(rel[:, 0], rel[:, 1], label=key, **style)
+        if rel.shape[0]:
+            ax_end.plot(*rel[-1], marker="s", ms=6, color=style["color"], ls="none", zorder=4)
+    ax_all.plot(*ref, marker="+", ms=12, color="black", ls="none", zorder=5)
+
+    ax_all.set_aspect("equal", adjustable="datalim")
+    ax_all.set_xlabel(f"{point} x (m)")
+    ax_all.set_ylabel(f"{point} y (m)")
+    ax_all.set_title("whole motion", fontsize="medium")
+    ax_all.grid(True, alpha=0.3)
+    markers = [
+        Line2D([], [], marker="o", mfc="white", mec="black", ls="none", label="start"),
+        Line2D([], [], marker="s", color="black", ls="none", label="end"),
+        Line2D([], [], marker="+", ms=10, color="black", ls="none", label="reference, right panel"),
+    ]
+    handles, _ = ax_all.get_legend_handles_labels()
+    ax_all.legend(handles=handles + markers, loc="best", fontsize="small", framealpha=0.9)
+
+    ax_end.set_aspect("equal", adjustable="datalim")
+    ax_end.set_xlabel(r"$x - x_{ref}$ (mm)")
+    ax_end.set_ylabel(r"$y - y_{ref}$ (mm)")
+    x_ref, y_ref = (round(float(v), 3) + 0.0 for v in ref)  # + 0.0 turns -0.0 into 0.0
+    ax_end.set_title(
+        rf"final stage t ≥ T, about $(x_{{ref}}, y_{{ref}})$ = ({x_ref:.3f}, {y_ref:.3f}) m",
+        fontsize="medium",
+    )
+    ax_end.grid(True, alpha=0.3)
+    fig.suptitle(_TITLES[name])
+    return fig
+
+
+def _chassis_z(r: SimulationResult) -> np.ndarray:
+    z = _output(r, "chassis_position")[:, 2]
+    return (z - z[0]) * 1e3
+
+
+_BUILDERS: dict[str, Callable[[Mapping[str, SimulationResult]], Figure]] = {
+    "fig08_drive": _drive,
+    "fig09_eta": lambda rs: _time_plot(
+        rs, "fig09_eta", r"$\eta = S\,/\,(m_L\,g)$ (-)", lambda r: _output(r, "eta"), reference=1.0
+    ),
+    "fig10_load_path": lambda rs: _path(rs, "fig10_load_path", "load", "load"),
+    "fig11_tip_path": lambda rs: _path(rs, "fig11_tip_path", "tip", "tip G"),
+    "fig12_eta_s": lambda rs: _time_plot(
+        rs,
+        "fig12_eta_s",
+        r"$\eta_s = S_s^d\,/\,S_s^s$ (-)",
+        lambda r: _output(r, "eta_s"),
+        reference=1.0,
+    ),
+    "fig13_chassis_z": lambda rs: _time_plot(
+        rs, "fig13_chassis_z", r"chassis $z_{01}(t) - z_{01}(0)$ (mm)", _chassis_z
+    ),
+    "fig14_chassis_y": lambda rs: _time_plot(
+        rs,
+        "fig14_chassis_y",
+        r"chassis $y_{01}$ (mm)",
+        lambda r: _output(r, "chassis_position")[:, 1] * 1e3,
+    ),
+    "fig15_chassis_rx": lambda rs: _time_plot(
+        rs,
+        "fig15_chassis_rx",
+        r"chassis rotation $\varphi_{x1}$ about 0X (mrad)",
+        lambda r: _output(r, "chassis_angles")[:, 0] * 1e3,
+    ),
+}
+
+
+def figure(name: str, results: Mapping[str, SimulationResult]) -> Figure:
+    """One figure of `FIGURES` for the given results (label -> result), e.g. for a notebook.
+
+    Parameters
+    ----------
+    name : a file stem of `FIGURES`, e.g. "fig09_eta"
+    results : label -> result; the first is drawn emphasised
+
+    Returns
+    -------
+    Figure
+    """
+    if name not in _BUILDERS:
+        raise ValueError(
+            f"unknown figure {name!r}; known: {', '.join(stem for stem, _ in FIGURES)}"
+        )
+    if not results:
+        raise ValueError("no results to plot")
+    return _BUILDERS[name](results)
+
+
+def plot_figures(
+    results: Mapping[str, SimulationResult], out_dir: Path, *, dpi: int = 120
+) -> list[Path]:
+    """Write the whole figure set as PNG files `<stem>.png` into `out_dir` (created if missing).
+
+    Parameters
+    ----------
+    results : label -> result; the first is drawn emphasised
+    out_dir : directory for the files
+    dpi : resolution, dots per inch
+
+    Returns
+    -------
+    list of Path
+        The files written, in the order of `FIGURES`.
+    """
+    if not results:
+        raise ValueError("no results to plot")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for stem, _ in FIGURES:
+        fig = figure(stem, results)
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", dpi=dpi)
+        path = out_dir / f"{stem}.png"
+        atomic_write_bytes(path, buffer.getvalue())
+        paths.append(path)
+    return paths

@@ -1,0 +1,187 @@
+"""Tests of cranectl.plotting: every figure is written as a valid PNG, curves are labelled."""
+
+from __future__ import annotations
+
+import struct
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from cranectl.model import CoordinateLayout
+from cranectl.plotting import FIGURES, figure, plot_figures
+from cranectl.trajectory import AIR, SimulationResult
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+T_SLEW = 15.0
+
+
+def synthetic_result(
+    residual: float, slew_end: float = T_SLEW, t_end: float = 40.0
+) -> SimulationResult:
+    """A crane-like 90 deg slew: cycloidal drive, pendulum sway of the load, small chassis motions.
+
+    `residual` scales the sway amplitude left after the slew, m.
+    """
+    t = np.linspace(0.0, t_end, int(t_end / 0.02) + 1)
+    s = np.clip(t / slew_end, 0.0, 1.0)
+    phi = np.pi / 2 * (s - np.sin(2 * np.pi * s) / (2 * np.pi))
+    phi_dot = np.where(t < slew_end, np.pi / 2 / slew_end * (1 - np.cos(2 * np.pi * s)), 0.0)
+    radius, height, rope = 11.15, 13.2, 11.0
+    wd = np.sqrt(9.81 / rope)
+    tau = np.maximum(t - slew_end, 0.0)
+    during = 0.15 * np.sin(2 * np.pi * s) * (t < slew_end)
+    after = residual * np.exp(-0.01 * wd * tau) * np.sin(wd * tau) * (t >= slew_end)
+    tangential = during + after
+    radial = 0.3 * residual * np.exp(-0.02 * wd * tau) * np.cos(wd * tau) * (t >= slew_end)
+    e_r = np.column_stack([np.cos(phi), np.sin(phi)])
+    e_t = np.column_stack([-np.sin(phi), np.cos(phi)])
+    tip_vib = 0.004 * np.exp(-0.3 * tau) * np.sin(2 * np.pi * 1.1 * tau)
+    tip_xy = (radius + tip_vib)[:, None] * e_r
+    tip = np.column_stack([tip_xy, np.full_like(t, height)])
+    load_xy = tip_xy + tangential[:, None] * e_t + radial[:, None] * e_r
+    load = np.column_stack([load_xy, np.full_like(t, height - rope)])
+    eta = 1.0 + 0.05 * np.sin(2 * wd * t) * np.exp(-0.02 * t) + 0.03 * phi_dot
+    eta_s = 1.0 + 0.08 * np.sin(2 * np.pi * 1.1 * t) * np.exp(-0.1 * t)
+    chassis = np.column_stack(
+        [1e-4 * np.sin(phi), 1.5e-3 * np.sin(phi) + 2e-4 * np.sin(wd * t), -2e-3 * np.sin(phi)]
+    )
+    angles = np.column_stack([1e-3 * np.sin(phi), 5e-4 * np.cos(phi), np.zeros_like(t)])
+    names = CoordinateLayout(1, 1).names
+    inputs = np.zeros((t.size, 6))
+    inputs[:, 0], inputs[:, 1] = phi, phi_dot
+    return SimulationResult(
+        t=t,
+        states=np.zeros((t.size, 2 * len(names))),
+        inputs=inputs,
+        outputs={
+            "load": load,
+            "tip": tip,
+            "eta": eta,
+            "eta_s": eta_s,
+            "chassis_position": chassis,
+            "chassis_angles": angles,
+        },
+        coordinate_names=names,
+        modes=np.full(t.size, AIR),
+        events=(),
+        slew_end=slew_end,
+        method="rk4",
+        success=True,
+        status="ok",
+    )
+
+
+def _png_size(data: bytes) -> tuple[int, int]:
+    assert data[12:16] == b"IHDR"
+    return struct.unpack(">II", data[16:24])
+
+
+@pytest.fixture(scope="module")
+def three() -> dict[str, SimulationResult]:
+    return {
+        "optimised": synthetic_result(0.01),
+        "cycloidal": synthetic_result(0.12),
+        "ZVD": synthetic_result(0.03, slew_end=16.0),
+    }
+
+
+def test_figure_names() -> None:
+    stems = [stem for stem, _ in FIGURES]
+    assert stems == [
+        "fig08_drive",
+        "fig09_eta",
+        "fig10_load_path",
+        "fig11_tip_path",
+        "fig12_eta_s",
+        "fig13_chassis_z",
+        "fig14_chassis_y",
+        "fig15_chassis_rx",
+    ]
+    assert all(title for _, title in FIGURES)
+
+
+@pytest.mark.parametrize("count", [1, 3])
+def test_every_figure_is_a_png(
+    tmp_path: Path, three: dict[str, SimulationResult], count: int
+) -> None:
+    results = dict(list(three.items())[:count])
+    dpi = 50
+    paths = plot_figures(results, tmp_path / "figs", dpi=dpi)
+    assert [p.name for p in paths] == [f"{stem}.png" for stem, _ in FIGURES]
+    assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == sorted(p.name for p in paths)
+    for path in paths:
+        data = path.read_bytes()
+        assert data[:8] == PNG_SIGNATURE, path
+        assert len(data) > 8_000, path  # a blank canvas of this size compresses to far less
+        width, height = _png_size(data)
+        assert 300 <= width <= 700 and 200 <= height <= 400, (path, width, height)
+    # drawn without pyplot: no figure is left open in its global state
+    pyplot = sys.modules.get("matplotlib.pyplot")
+    assert pyplot is None or pyplot.get_fignums() == []
+
+
+def _labelled_lines(fig: Figure) -> list:
+    return [
+        line
+        for ax in fig.axes
+        for line in ax.get_lines()
+        if not line.get_label().startswith("_") and "end of slew" not in line.get_label()
+    ]
+
+
+@pytest.mark.parametrize("name", [stem for stem, _ in FIGURES])
+def test_curves_labelled_first_emphasised(name: str, three: dict[str, SimulationResult]) -> None:
+    fig = figure(name, three)
+    lines = _labelled_lines(fig)
+    first_axes = [ln for ln in lines if ln.axes is lines[0].axes]
+    assert [ln.get_label() for ln in first_axes] == list(three)
+    widths = [ln.get_linewidth() for ln in first_axes]
+    assert widths[0] > max(widths[1:])
+    for ax in fig.axes:
+        assert ax.get_ylabel(), (name, "y label")
+        assert "(" in ax.get_ylabel() and ")" in ax.get_ylabel(), (name, ax.get_ylabel())
+    assert fig.axes[0].get_legend() is not None
+
+
+@pytest.mark.parametrize("name", ["fig08_drive", "fig09_eta", "fig13_chassis_z"])
+def test_slew_end_marked(name: str, three: dict[str, SimulationResult]) -> None:
+    fig = figure(name, three)
+    for ax in fig.axes:
+        vertical = {
+            ln.get_xdata()[0]
+            for ln in ax.get_lines()
+            if ln.get_linestyle() == "--" and ln.get_xdata()[0] == ln.get_xdata()[-1]
+        }
+        assert vertical == {T_SLEW, 16.0}
+
+
+def test_plotted_values_in_stated_units(three: dict[str, SimulationResult]) -> None:
+    r = three["optimised"]
+    drive = figure("fig08_drive", {"a": r})
+    angle = next(ln for ln in drive.axes[0].get_lines() if ln.get_label() == "a")
+    assert np.max(angle.get_ydata()) == pytest.approx(90.0)
+    z = next(
+        ln
+        for ln in figure("fig13_chassis_z", {"a": r}).axes[0].get_lines()
+        if ln.get_label() == "a"
+    )
+    assert z.get_ydata()[0] == 0.0
+    np.testing.assert_allclose(z.get_ydata()[-1], -2.0, rtol=1e-9)  # -2 mm at the end of the slew
+    rx = next(
+        ln
+        for ln in figure("fig15_chassis_rx", {"a": r}).axes[0].get_lines()
+        if ln.get_label() == "a"
+    )
+    np.testing.assert_allclose(rx.get_ydata()[-1], 1.0, rtol=1e-9)  # 1 mrad
+
+
+def test_bad_arguments(tmp_path: Path, three: dict[str, SimulationResult]) -> None:
+    with pytest.raises(ValueError, match="unknown figure"):
+        figure("fig99", three)
+    with pytest.raises(ValueError, match="no results"):
+        figure("fig09_eta", {})
+    with pytest.raises(ValueError, match="no results"):
+        plot_figures({}, tmp_path)
