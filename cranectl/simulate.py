@@ -1,0 +1,440 @@
+"""Simulation of the crane model: fixed-step RK4 (the paper's method) and adaptive CVODES.
+
+Both integrate the same model Functions from the static state over a uniform output grid, in chunks (for progress
+reports and early detection of divergence), with the load's ground contact as a hybrid system: the events of
+`cranectl.contact` are watched on the output grid, located between samples on the cubic Hermite interpolant of
+the state and refined by integrating exactly to them (secant steps), then the mode is switched.
+
+Symbols
+-------
+x = (w, w') : state; u(t) : drive inputs (phi_w, phi_w', alpha_w, alpha_w', l, l'); p : parameters
+dt : output step, s; h : RK4 step, s (dt is a whole multiple of h)
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import brentq
+
+from cranectl.contact import EVENT_NAMES, WATCHED, ContactFunctions, apply_switch, contact_functions
+from cranectl.contact import initial_mode as _initial_mode
+from cranectl.contact import mode_after
+from cranectl.drives import Drive, Hold
+from cranectl.model import CraneModel
+from cranectl.statics import StaticState
+from cranectl.trajectory import ContactEvent, SimulationResult
+
+__all__ = ["METHODS", "DriveSet", "SimulationOptions", "simulate"]
+
+METHODS = ("rk4", "cvodes")
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """Integrator settings.
+
+    Attributes
+    ----------
+    method : "rk4" (fixed step `step`) or "cvodes" (adaptive BDF with tolerances `rtol`, `atol`)
+    step : RK4 step h, s
+    rtol, atol : CVODES relative and absolute tolerances
+    output_step : spacing of the output grid, s (rounded so that it divides t_end; a multiple of h for RK4)
+    chunk : length of one integration chunk, s
+    max_steps : CVODES steps allowed per chunk
+    """
+
+    method: str = "cvodes"
+    step: float = 1e-3
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    output_step: float = 0.01
+    chunk: float = 10.0
+    max_steps: int = 100_000
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"simulation method must be one of {METHODS}, got {self.method!r}")
+        for name in ("step", "rtol", "atol", "output_step", "chunk"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ValueError(f"simulation option {name} must be a positive number, got {value!r}")
+        if self.max_steps < 1:
+            raise ValueError("simulation option max_steps must be >= 1")
+        if self.method == "rk4" and self.output_step < self.step * (1 - 1e-9):
+            raise ValueError("simulation option output_step must be at least the RK4 step")
+
+
+@dataclass(frozen=True)
+class DriveSet:
+    """The three drive functions of a motion.
+
+    Attributes
+    ----------
+    slew : phi_w(t), commanded slewing angle, rad (absolute; must start at the static state's phi_w)
+    hoist : alpha_w(t), commanded drum angle, rad (positive hoists; 0 in the static state)
+    luff : change of the commanded cylinder length from its static value l0, m
+    slew_end : end of the slewing motion T, s (None: the slew drive's end_time)
+    """
+
+    slew: Drive
+    hoist: Drive = field(default_factory=Hold)
+    luff: Drive = field(default_factory=Hold)
+    slew_end: float | None = None
+
+    @property
+    def end(self) -> float:
+        return self.slew.end_time if self.slew_end is None else self.slew_end
+
+    def expr(self, t: ca.MX, l0: float) -> ca.MX:
+        """Symbolic inputs u(t) (6)."""
+        (a, ad), (b, bd), (c, cd) = self.slew.expr(t), self.hoist.expr(t), self.luff.expr(t)
+        return ca.vertcat(a, ad, b, bd, l0 + c, cd)
+
+    def evaluate(self, t: np.ndarray, l0: float) -> np.ndarray:
+        """Numeric inputs u (N, 6) on the times t."""
+        cols = []
+        for drive, offset in ((self.slew, 0.0), (self.hoist, 0.0), (self.luff, l0)):
+            value, rate, _ = drive.evaluate(t)
+            cols += [np.asarray(value, float) + offset, np.asarray(rate, float)]
+        return np.column_stack(cols)
+
+
+class _Stepper:
+    """Integrates one contact mode over whole chunks of the output grid, or over an arbitrary interval."""
+
+    def __init__(
+        self, model: CraneModel, contact: ContactFunctions, drives: DriveSet, l0: float, opts: SimulationOptions
+    ) -> None:
+        self.opts = opts
+        self.n_x = model.n_states
+        self.n_p = model.params.size
+        self.contact = contact
+        self.drives = drives
+        self.l0 = l0
+        self._cache: dict = {}
+        self.n_steps = 0
+        self.build_s = 0.0
+
+    def _ode_expr(self, mode: int, x: ca.MX, t: ca.MX, p: ca.MX) -> ca.MX:
+        return self.contact.ode[mode](x, self.drives.expr(t, self.l0), p)
+
+    def _grid_function(self, mode: int, n_samples: int, dt: float) -> ca.Function:
+        key = ("grid", mode, n_samples, dt)
+        if key in self._cache:
+            return self._cache[key]
+        t_build = time.perf_counter()
+        x, p, t0 = ca.MX.sym("x", self.n_x), ca.MX.sym("p", self.n_p), ca.MX.sym("t0")
+        if self.opts.method == "cvodes":
+            tau = ca.MX.sym("tau")
+            dae = {"x": x, "p": ca.vertcat(p, t0), "t": tau, "ode": self._ode_expr(mode, x, t0 + tau, p)}
+            grid = [dt * (k + 1) for k in range(n_samples)]
+            integ = ca.integrator(
+                "sim_cvodes",
+                "cvodes",
+                dae,
+                0.0,
+                grid,
+                {
+                    "reltol": self.opts.rtol,
+                    "abstol": self.opts.atol,
+                    "max_num_steps": self.opts.max_steps,
+                    "show_eval_warnings": False,
+                },
+            )
+            fn = integ
+        else:
+            k_sub = round(dt / self.opts.step)
+            sample = self._rk4_function(mode, dt, k_sub)
+            acc = sample.mapaccum("rk4_chunk", n_samples)
+            fn = ca.Function(
+                "chunk", [x, t0, p], [acc(x, t0 + ca.DM(np.arange(n_samples) * dt).T, p)]
+            )
+        self._cache[key] = fn
+        self.build_s += time.perf_counter() - t_build
+        return fn
+
+    def _rk4_function(self, mode: int, span: float, n_sub: int) -> ca.Function:
+        """One output interval of length `span` as n_sub RK4 steps: (x, t, p) -> x(t + span)."""
+        x, t, p = ca.MX.sym("x", self.n_x), ca.MX.sym("t"), ca.MX.sym("p", self.n_p)
+        h = span / n_sub
+        step_x, step_t = ca.MX.sym("sx", self.n_x), ca.MX.sym("st")
+        k1 = self._ode_expr(mode, step_x, step_t, p)
+        k2 = self._ode_expr(mode, step_x + h / 2 * k1, step_t + h / 2, p)
+        k3 = self._ode_expr(mode, step_x + h / 2 * k2, step_t + h / 2, p)
+        k4 = self._ode_expr(mode, step_x + h * k3, step_t + h, p)
+        step = ca.Function("rk4_step", [step_x, step_t, p], [step_x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+        xk = x
+        for i in range(n_sub):
+            xk = step(xk, t + i * h, p)
+        return ca.Function("rk4_interval", [x, t, p], [xk])
+
+    def chunk(self, mode: int, x0: np.ndarray, t0: float, p: np.ndarray, n_samples: int, dt: float) -> np.ndarray:
+        """States (2n, n_samples) at t0 + dt, ..., t0 + n_samples dt."""
+        fn = self._grid_function(mode, n_samples, dt)
+        if self.opts.method == "cvodes":
+            out = np.array(fn(x0=x0, p=np.concatenate([p, [t0]]))["xf"])
+            self.n_steps += int(fn.stats().get("nsteps", 0))
+        else:
+            out = np.array(fn(x0, t0, p))
+            self.n_steps += n_samples * round(dt / self.opts.step)
+        return out
+
+    def span(self, mode: int, x0: np.ndarray, t0: float, t1: float, p: np.ndarray) -> np.ndarray:
+        """State at t1 from x0 at t0 (0 < t1 - t0 <= one output step), for event location."""
+        length = t1 - t0
+        if length <= 0:
+            return np.array(x0, float)
+        key = ("span", mode)
+        if key not in self._cache:
+            t_build = time.perf_counter()
+            x, p_s, t_s, d_s = ca.MX.sym("x", self.n_x), ca.MX.sym("p", self.n_p), ca.MX.sym("t0"), ca.MX.sym("d")
+            if self.opts.method == "cvodes":
+                tau = ca.MX.sym("tau")
+                ode = d_s * self._ode_expr(mode, x, t_s + d_s * tau, p_s)
+                dae = {"x": x, "p": ca.vertcat(p_s, t_s, d_s), "t": tau, "ode": ode}
+                opts = {"reltol": self.opts.rtol, "abstol": self.opts.atol, "max_num_steps": self.opts.max_steps}
+                integ = ca.integrator("span_cvodes", "cvodes", dae, 0.0, 1.0, opts)
+                fn = ca.Function("span", [x, t_s, d_s, p_s], [integ(x0=x, p=ca.vertcat(p_s, t_s, d_s))["xf"]])
+            else:
+                fn = None
+            self._cache[key] = fn
+            self.build_s += time.perf_counter() - t_build
+        fn = self._cache[key]
+        if fn is not None:
+            return np.array(fn(x0, t0, length, p)).ravel()
+        n_sub = max(1, math.ceil(length / self.opts.step - 1e-9))
+        key_rk = ("span_rk4", mode, n_sub, length)
+        if key_rk not in self._cache:
+            self._cache[key_rk] = self._rk4_function(mode, length, n_sub)
+        rk = self._cache[key_rk]
+        self.n_steps += n_sub
+        return np.array(rk(x0, t0, p)).ravel()
+
+
+def _watched_crossing(values_prev: np.ndarray, values: np.ndarray, mode: int) -> list[str]:
+    return [
+        name
+        for name in WATCHED[mode]
+        if values_prev[EVENT_NAMES.index(name)] > 0 >= values[EVENT_NAMES.index(name)]
+    ]
+
+
+def simulate(
+    model: CraneModel,
+    static: StaticState,
+    drives: DriveSet,
+    t_end: float,
+    options: SimulationOptions | None = None,
+    progress: Callable[[float], None] | None = None,
+    initial_state: np.ndarray | None = None,
+) -> SimulationResult:
+    """Simulate the crane from its static state under the given drive functions.
+
+    Parameters
+    ----------
+    model : CraneModel
+    static : StaticState
+        Initial state (static equilibrium) and parameters.
+    drives : DriveSet
+    t_end : float
+        End of the simulated time, s.
+    options : SimulationOptions
+    progress : callable, optional
+        Called with the fraction of t_end done after each chunk.
+    initial_state : (2n,) array, optional
+        Start here instead of the static state (its parameters and l0 are still used).
+
+    Returns
+    -------
+    SimulationResult
+        `success` is False (with `status` and `message`) when the integrator fails or the state diverges; the
+        result then holds the motion up to the last good sample.
+    """
+    opts = options or SimulationOptions()
+    if not (math.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"t_end must be a positive number of seconds, got {t_end!r}")
+    phi_w0 = float(drives.slew.evaluate(np.array([0.0]))[0][0])
+    if abs(phi_w0 - static.u[0]) > 1e-9:
+        raise ValueError(
+            f"the slew drive starts at {phi_w0:.6g} rad but the static state has phi_w = {static.u[0]:.6g} rad"
+        )
+    n = model.coords.n
+    n_out = max(1, round(t_end / opts.output_step))
+    dt = t_end / n_out
+    if opts.method == "rk4":
+        k_sub = max(1, round(dt / opts.step))
+        dt = k_sub * opts.step if abs(k_sub * opts.step - dt) > 1e-12 * dt else dt
+        n_out = max(1, round(t_end / dt))
+        dt = t_end / n_out
+    per_chunk = max(1, min(n_out, round(opts.chunk / dt)))
+    contact = _contact_cache(model)
+    stepper = _Stepper(model, contact, drives, static.l0, opts)
+    p = np.asarray(static.p, float)
+    t_grid = np.arange(n_out + 1) * dt
+
+    states = np.empty((n_out + 1, 2 * n))
+    modes = np.zeros(n_out + 1, dtype=np.int8)
+    x_init = static.x if initial_state is None else np.asarray(initial_state, float)
+    if x_init.shape != (2 * n,) or not np.all(np.isfinite(x_init)):
+        raise ValueError(f"initial_state must be {2 * n} finite numbers")
+    states[0] = x_init
+    u_grid = drives.evaluate(t_grid, static.l0)
+    ev0 = np.array(contact.events(states[0], u_grid[0], p)).ravel()
+    mode = _initial_mode(ev0)
+    modes[0] = mode
+    events: list[ContactEvent] = []
+    status, message = "ok", ""
+    i = 0
+    wall0 = time.perf_counter()
+    while i < n_out:
+        count = min(per_chunk, n_out - i)
+        try:
+            block = stepper.chunk(mode, states[i], t_grid[i], p, count, dt).T
+        except RuntimeError as err:
+            status, message = _failure(err, t_grid[i])
+            break
+        finite = np.all(np.isfinite(block), axis=1) & (np.max(np.abs(block), axis=1) < 1e8)
+        if not np.all(finite):
+            bad = int(np.argmin(finite))
+            states[i + 1 : i + 1 + bad] = block[:bad]
+            modes[i + 1 : i + 1 + bad] = mode
+            i += bad
+            status = "diverged"
+            message = f"the state became non-finite or unbounded near t = {t_grid[i] + dt:.3f} s"
+            break
+        ev = np.array(contact.events.map(count)(block.T, u_grid[i + 1 : i + 1 + count].T, p)).T
+        prev = np.vstack([np.array(contact.events(states[i], u_grid[i], p)).ravel(), ev[:-1]])
+        hit = next((j for j in range(count) if _watched_crossing(prev[j], ev[j], mode)), None)
+        if hit is None:
+            states[i + 1 : i + 1 + count] = block
+            modes[i + 1 : i + 1 + count] = mode
+            i += count
+        else:
+            states[i + 1 : i + 1 + hit] = block[:hit]
+            modes[i + 1 : i + 1 + hit] = mode
+            i += hit
+            name = _watched_crossing(prev[hit], ev[hit], mode)[0]
+            try:
+                t_ev, x_ev = _locate(stepper, contact, drives, static.l0, mode, name, states[i], t_grid[i], dt, p)
+                ev_at = np.array(contact.events(x_ev, drives.evaluate(np.array([t_ev]), static.l0)[0], p)).ravel()
+                new_mode = mode_after(mode, name, ev_at)
+                x_new = apply_switch(x_ev, n, model.coords.load, float(p[model.params.index("z_g")]), mode, new_mode)
+                if new_mode != mode:
+                    events.append(ContactEvent(t=t_ev, before=mode, after=new_mode))
+                mode = new_mode
+                states[i + 1] = stepper.span(mode, x_new, t_ev, t_grid[i + 1], p)
+            except RuntimeError as err:
+                status, message = _failure(err, t_grid[i])
+                break
+            modes[i + 1] = mode
+            i += 1
+        if progress is not None:
+            progress(i / n_out)
+    wall = time.perf_counter() - wall0 - stepper.build_s
+    keep = i + 1
+    x_out, t_out, u_out = states[:keep], t_grid[:keep], u_grid[:keep]
+    outputs = _outputs(model, x_out, u_out, p)
+    return SimulationResult(
+        t=t_out,
+        states=x_out,
+        inputs=u_out,
+        outputs=outputs,
+        coordinate_names=model.coords.names,
+        modes=modes[:keep],
+        events=tuple(events),
+        slew_end=drives.end,
+        method=opts.method,
+        success=status == "ok",
+        status=status,
+        message=message,
+        wall_s=wall,
+        build_s=stepper.build_s,
+        n_steps=stepper.n_steps,
+        meta={"t_end": t_end, "output_step": dt, "step": opts.step, "rtol": opts.rtol, "atol": opts.atol},
+    )
+
+
+def _failure(err: RuntimeError, t: float) -> tuple[str, str]:
+    text = str(err)
+    if "TOO_MUCH_WORK" in text or "too much work" in text.lower() or "mxstep" in text.lower():
+        return "too many steps", f"the integrator needed too many steps after t = {t:.3f} s"
+    return "solver error", f"the integrator failed after t = {t:.3f} s: {text.splitlines()[-1][:200]}"
+
+
+_CONTACT: dict[int, tuple[CraneModel, ContactFunctions]] = {}
+
+
+def _contact_cache(model: CraneModel) -> ContactFunctions:
+    hit = _CONTACT.get(id(model))
+    if hit is None or hit[0] is not model:
+        hit = (model, contact_functions(model))
+        _CONTACT[id(model)] = hit
+    return hit[1]
+
+
+def _locate(
+    stepper: _Stepper,
+    contact: ContactFunctions,
+    drives: DriveSet,
+    l0: float,
+    mode: int,
+    name: str,
+    x0: np.ndarray,
+    t0: float,
+    dt: float,
+    p: np.ndarray,
+) -> tuple[float, np.ndarray]:
+    """Time and state of the event `name` in (t0, t0 + dt]: Hermite interpolant first, then secant steps."""
+    k = EVENT_NAMES.index(name)
+    ode = contact.ode[mode]
+    x1 = stepper.span(mode, x0, t0, t0 + dt, p)
+    u0, u1 = drives.evaluate(np.array([t0, t0 + dt]), l0)
+    f0, f1 = np.array(ode(x0, u0, p)).ravel(), np.array(ode(x1, u1, p)).ravel()
+
+    def value_at(t: float, x: np.ndarray) -> float:
+        return float(np.array(contact.events(x, drives.evaluate(np.array([t]), l0)[0], p))[k, 0])
+
+    def hermite(s: float) -> np.ndarray:
+        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+        return h00 * x0 + h10 * dt * f0 + h01 * x1 + h11 * dt * f1
+
+    g0, g1 = value_at(t0, x0), value_at(t0 + dt, x1)
+    if not g0 > 0 >= g1:
+        return t0 + dt, x1
+    s = brentq(lambda s: value_at(t0 + s * dt, hermite(s)), 0.0, 1.0, xtol=1e-12)
+    # Secant refinement on exactly integrated states, bracketed by [a, b]
+    a, ga, b, gb = 0.0, g0, 1.0, g1
+    x_s = x1
+    for _ in range(8):
+        x_s = stepper.span(mode, x0, t0, t0 + s * dt, p)
+        g = value_at(t0 + s * dt, x_s)
+        if abs(g) < 1e-9 * (1 + abs(g0)):
+            break
+        if g > 0:
+            a, ga = s, g
+        else:
+            b, gb = s, g
+        s = a - ga * (b - a) / (gb - ga)
+    return t0 + s * dt, x_s
+
+
+def _outputs(model: CraneModel, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
+    fn = model.outputs.map(x.shape[0])
+    values = fn(x.T, u.T, p)
+    out: dict[str, np.ndarray] = {}
+    for name, value in zip(model.outputs.name_out(), values, strict=True):
+        arr = np.array(value)
+        if name == "support_forces":
+            out[name] = arr.reshape(3, x.shape[0], -1).transpose(1, 0, 2)
+        elif arr.shape[0] == 1:
+            out[name] = arr.ravel()
+        else:
+            out[name] = arr.T
+    return out

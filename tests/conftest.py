@@ -1,0 +1,21 @@
+"""Shared fixtures: the reference crane is built once per test session."""
+
+from __future__ import annotations
+
+import matplotlib
+import pytest
+
+matplotlib.use("Agg")
+
+from cranectl.crane import Crane, build_crane  # noqa: E402
+from cranectl.problem import Problem, load_default_problem  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def reference_problem() -> Problem:
+    return load_default_problem()
+
+
+@pytest.fixture(scope="session")
+def reference_crane(reference_problem: Problem) -> Crane:
+    return build_crane(reference_problem)
