@@ -1,0 +1,160 @@
+"""Wall time of the 120 s reference case: RK4, CVODES and scipy's solve_ivp on the same model.
+
+The case is the default problem (DUT 0203 crane, 90 deg cycloidal slew in 15 s, 105 s free
+motion). RK4 (step 1e-3 s) and CVODES (rtol 1e-8, atol 1e-10) run through `cranectl.simulate`;
+their integration time (`SimulationResult.wall_s`) is the median of ``--repeats`` runs and the
+integrator build time is reported apart. The same initial-value problem is then solved by
+`scipy.integrate.solve_ivp` calling the model's ``ode`` Function on numpy arrays, with the drives
+from `DriveSet.evaluate`. All ratios come from this one run; the accuracy columns give the largest
+load-position difference of each integrator from CVODES over the whole run.
+
+Usage: ``python benchmarks/simulate.py [--repeats N] [--quick] [--ivp-method LSODA|BDF|...]
+[--no-jacobian]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy
+from scipy.integrate import solve_ivp
+
+from cranectl.crane import Crane, build_crane, manoeuvre_drives
+from cranectl.problem import load_default_problem
+from cranectl.simulate import DriveSet, SimulationOptions, simulate
+
+T_END = 120.0
+RK4 = SimulationOptions(method="rk4", step=1e-3)
+CVODES = SimulationOptions(method="cvodes", rtol=1e-8, atol=1e-10)
+IVP_RTOL, IVP_ATOL = 1e-8, 1e-10
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Timings (s) of one integrator and its load trajectory (N, 3) in m on the output grid."""
+
+    name: str
+    wall_s: list[float]
+    build_s: float
+    n_steps: int
+    load: np.ndarray
+
+    @property
+    def median_s(self) -> float:
+        return statistics.median(self.wall_s)
+
+
+def _cranectl_timing(
+    name: str, crane: Crane, drives: DriveSet, opts: SimulationOptions, n: int
+) -> Timing:
+    walls, build, steps, load = [], 0.0, 0, np.empty((0, 3))
+    for _ in range(n):
+        result = simulate(crane.model, crane.static, drives, T_END, opts)
+        if not result.success:
+            raise RuntimeError(f"{name} failed: {result.status}: {result.message}")
+        walls.append(result.wall_s)
+        build, steps, load = result.build_s, result.n_steps, np.asarray(result.outputs["load"])
+    return Timing(name, walls, build, steps, load)
+
+
+def _ivp_timing(
+    crane: Crane, drives: DriveSet, t_eval: np.ndarray, method: str, jacobian: bool, n: int
+) -> Timing:
+    model, static = crane.model, crane.static
+    p, l0 = np.asarray(static.p, float), static.l0
+    t_build = time.perf_counter()
+    ode = model.ode
+    jac_fn = ode.jacobian() if jacobian else None
+    build = time.perf_counter() - t_build
+
+    def inputs(t: float) -> np.ndarray:
+        return drives.evaluate(np.array([t]), l0)[0]
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        return np.asarray(ode(x, inputs(t), p)).ravel()
+
+    jac: Callable[[float, np.ndarray], np.ndarray] | None = None
+    if jac_fn is not None:
+        n_x = model.n_states
+        dummy = np.zeros(n_x)
+
+        def jac(t: float, x: np.ndarray) -> np.ndarray:
+            # the first output is d xdot / d x; the others (d/du, d/dp) are not needed
+            return np.asarray(jac_fn(x, inputs(t), p, dummy)[0])
+
+    walls, sol = [], None
+    for _ in range(n):
+        t0 = time.perf_counter()
+        kwargs = {"jac": jac} if jac is not None else {}
+        sol = solve_ivp(
+            rhs, (0.0, T_END), static.x, method=method, t_eval=t_eval,
+            rtol=IVP_RTOL, atol=IVP_ATOL, **kwargs,
+        )  # fmt: skip
+        walls.append(time.perf_counter() - t0)
+        if not sol.success:
+            raise RuntimeError(f"solve_ivp ({method}) failed: {sol.message}")
+    if sol is None:  # pragma: no cover - n >= 1
+        raise RuntimeError("no solve_ivp run")
+    u = drives.evaluate(sol.t, l0)
+    outs = model.outputs.map(sol.t.size)(sol.y, u.T, p)
+    load = np.asarray(outs[model.outputs.name_out().index("load")]).T
+    label = f"solve_ivp {method}" + (" + jac" if jacobian else "")
+    return Timing(label, walls, build, int(sol.nfev), load)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5, help="runs per integrator (median)")
+    parser.add_argument("--quick", action="store_true", help="one run each (RK4 takes ~40 s)")
+    parser.add_argument("--ivp-method", default="LSODA", help="LSODA, BDF or Radau")
+    parser.add_argument("--no-jacobian", action="store_true", help="solve_ivp without a Jacobian")
+    args = parser.parse_args()
+    repeats = 1 if args.quick else args.repeats
+    if repeats < 1:
+        parser.error("--repeats must be at least 1")
+
+    print(f"machine: {platform.machine()} {platform.system()}, os.cpu_count() = {os.cpu_count()}")
+    print(
+        f"python {platform.python_version()}, casadi {ca.__version__}, numpy {np.__version__}, "
+        f"scipy {scipy.__version__}"
+    )
+    t0 = time.perf_counter()
+    problem = load_default_problem()
+    crane = build_crane(problem)
+    drives = manoeuvre_drives(problem)
+    print(
+        f"case: {problem.name}, {problem.manoeuvre.profile} profile, t_end = {T_END:g} s, "
+        f"output step {CVODES.output_step:g} s; model + statics {time.perf_counter() - t0:.2f} s"
+    )
+    print(f"repeats: {repeats} (median)\n")
+
+    cvodes = _cranectl_timing("CVODES rtol 1e-8", crane, drives, CVODES, repeats)
+    rk4 = _cranectl_timing("RK4 h = 1e-3 s", crane, drives, RK4, repeats)
+    t_eval = np.linspace(0.0, T_END, cvodes.load.shape[0])
+    ivp = _ivp_timing(crane, drives, t_eval, args.ivp_method, not args.no_jacobian, repeats)
+
+    header = f"{'integrator':<26} {'median s':>10} {'min s':>9} {'build s':>9} {'steps/nfev':>11}"
+    print(header + f" {'vs CVODES':>10} {'max |dL| m':>11}")
+    for timing in (rk4, cvodes, ivp):
+        diff = float(np.max(np.linalg.norm(timing.load - cvodes.load, axis=1)))
+        print(
+            f"{timing.name:<26} {timing.median_s:10.3f} {min(timing.wall_s):9.3f} "
+            f"{timing.build_s:9.3f} {timing.n_steps:11d} {timing.median_s / cvodes.median_s:9.2f}x "
+            f"{diff:11.2e}"
+        )
+    print(
+        f"\nratios (medians, this run): RK4 / CVODES = {rk4.median_s / cvodes.median_s:.2f}, "
+        f"{ivp.name} / CVODES = {ivp.median_s / cvodes.median_s:.2f}"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,323 @@
+"""The command line: ``cranectl <command> ...``, a thin adapter over the public API.
+
+Each command is one ``_add_<command>`` function that declares its arguments and sets its handler;
+``build_parser`` registers them all. A handler returns the exit code. User errors (bad problem or
+profile file, infeasible profile, no static state, bad options) end as one line
+``cranectl: error: <message>`` on stderr with exit code 2; a simulation that does not reach its end
+(diverged, too many steps) exits with 3 and writes no files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, TextIO
+
+import numpy as np
+
+from cranectl import __version__
+from cranectl.crane import build_crane, manoeuvre_drives
+from cranectl.drives import InfeasibleProfileError, ProfileError, read_profile_csv
+from cranectl.metrics import compute_metrics
+from cranectl.plotting import plot_figures
+from cranectl.problem import Problem, ProblemError, default_problem_path, load_problem
+from cranectl.results import atomic_output_dir, write_json, write_trajectory_csv
+from cranectl.simulate import METHODS, DriveSet, SimulationOptions, simulate
+from cranectl.statics import StaticsError
+from cranectl.trajectory import MODE_NAMES, SimulationResult
+
+__all__ = ["EXIT_FAILED_RUN", "EXIT_USAGE", "build_parser", "main"]
+
+EXIT_USAGE = 2
+EXIT_FAILED_RUN = 3
+
+# Errors caused by the user's input; anything else is a bug and keeps its traceback.
+_USER_ERRORS: tuple[type[BaseException], ...] = (
+    ProblemError,
+    ProfileError,
+    InfeasibleProfileError,
+    StaticsError,
+    ValueError,
+)
+# Tolerance (rad) on the start of a slewing profile; the same as `simulate` demands.
+_START_TOL = 1e-9
+_BAR_WIDTH = 30
+
+
+class _UserError(Exception):
+    """An input error found by the CLI itself (reported like the library's errors)."""
+
+
+class _FailedRun(Exception):
+    """A simulation that did not reach its end."""
+
+
+# --------------------------------------------------------------------------------------------
+# Parser
+# --------------------------------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of all commands; each sub-parser sets ``handler(args) -> int``."""
+    parser = argparse.ArgumentParser(
+        prog="cranectl",
+        description="Mobile telescopic crane: elastic multibody model, simulation of slewing "
+        "manoeuvres and their drive profiles.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    _add_simulate(commands)
+    return parser
+
+
+def _add_simulate(commands: Any) -> None:
+    p = commands.add_parser(
+        "simulate",
+        help="simulate a slewing manoeuvre; write trajectory.csv, metrics.json and figures",
+        description="Simulate the crane from its static state under the manoeuvre of a problem "
+        "file and write DIR/trajectory.csv, DIR/metrics.json and the paper's figures (PNG).",
+    )
+    p.add_argument(
+        "problem",
+        nargs="?",
+        type=Path,
+        metavar="PROBLEM",
+        help=f"problem file (TOML); default: {default_problem_path().name} of the package",
+    )
+    p.add_argument(
+        "--profile",
+        type=Path,
+        metavar="CSV",
+        help="slewing profile table with columns t (s) and phi_w (absolute angle, rad), "
+        "optionally phi_w_dot (rad/s); default: the problem's manoeuvre",
+    )
+    p.add_argument(
+        "--method",
+        choices=METHODS,
+        help="integrator: rk4 (fixed step) or cvodes (adaptive); default: [simulation].method",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="output directory, replaced as a whole; default: out/<problem name>",
+    )
+    p.add_argument(
+        "--t-end",
+        type=float,
+        metavar="S",
+        help="end of the simulated time, s; default: [manoeuvre].t_end",
+    )
+    p.add_argument(
+        "--quiet", action="store_true", help="no progress bar (the summary is still printed)"
+    )
+    p.set_defaults(handler=_run_simulate)
+
+
+# --------------------------------------------------------------------------------------------
+# simulate
+# --------------------------------------------------------------------------------------------
+
+
+def _progress_bar(t_end: float, stream: TextIO) -> Callable[[float], None]:
+    def report(fraction: float) -> None:
+        done = min(max(fraction, 0.0), 1.0)
+        filled = round(done * _BAR_WIDTH)
+        bar = "#" * filled + " " * (_BAR_WIDTH - filled)
+        stream.write(f"\r[{bar}] {done * 100:3.0f}% t = {done * t_end:.1f} s")
+        if done >= 1.0:
+            stream.write("\n")
+        stream.flush()
+
+    return report
+
+
+def _drives(problem: Problem, profile_csv: Path | None) -> tuple[DriveSet, str]:
+    """The drive functions and the profile's name (the CSV path when given)."""
+    if profile_csv is None:
+        drives = manoeuvre_drives(problem)
+        name = problem.manoeuvre.profile
+        origin = f"the {name} profile of the problem"
+        if name == "csv" and problem.manoeuvre.csv is not None:
+            origin = f"{problem.manoeuvre.csv}"
+    else:
+        drives = manoeuvre_drives(problem, read_profile_csv(profile_csv))
+        name = str(profile_csv)
+        origin = str(profile_csv)
+    phi_w0 = float(np.asarray(drives.slew.evaluate(np.array([0.0]))[0]).ravel()[0])
+    phi0 = problem.initial.slewing_angle
+    if not abs(phi_w0 - phi0) <= _START_TOL:
+        raise _UserError(
+            f"{origin}: the slewing profile starts at phi_w = {phi_w0:.9g} rad but the problem's "
+            f"initial slewing angle (initial.slewing_angle) is {phi0:.9g} rad; phi_w in the CSV is "
+            "the absolute angle in rad and must start there"
+        )
+    return drives, name
+
+
+def _options(problem: Problem, method: str | None) -> SimulationOptions:
+    s = problem.simulation
+    return SimulationOptions(
+        method=method or s.method,
+        step=s.step,
+        rtol=s.rtol,
+        atol=s.atol,
+        output_step=s.output_step,
+    )
+
+
+def _static_summary(result: SimulationResult, l0: float, l_u0: float, force: float) -> dict:
+    # The first sample is the static state, so its outputs are the static values.
+    out = result.outputs
+
+    def first(name: str) -> Any:
+        value = np.asarray(out[name])[0]
+        return value.tolist() if value.ndim else float(value)
+
+    return {
+        "l0": l0,
+        "l_u0": l_u0,
+        "cylinder_force": force,
+        "rope_force": first("rope_force"),
+        "rope_stretch": first("rope_stretch"),
+        "rope_length": first("rope_length"),
+        "psi": first("psi"),
+        "phi": first("phi"),
+        "tip_position": first("tip"),
+        "load_position": first("load"),
+        "chassis_position": first("chassis_position"),
+        "support_forces": first("support_forces"),
+    }
+
+
+def _summary(
+    problem: Problem, profile: str, result: SimulationResult, metrics: dict, out: Path
+) -> str:
+    def fmt(value: float | None, scale: float = 1.0, spec: str = ".4g") -> str:
+        return "n/a" if value is None or not math.isfinite(value) else format(value * scale, spec)
+
+    m = metrics
+    period = fmt(m["sway_period_s"], 1.0, ".3f")
+    period = "n/a (fewer than 2 sway cycles after T)" if period == "n/a" else f"{period} s"
+    lines = [
+        f"cranectl simulate: {problem.name}, profile {profile}, {result.method}, "
+        f"t = 0 .. {result.t[-1]:g} s",
+        f"  residual sway    {fmt(m['residual_sway_m'], 1e3, '.1f')} mm "
+        f"(max horizontal |load - tip| for t >= {m['t_from']:g} s)",
+        f"  residual tip     {fmt(m['residual_tip_m'], 1e3, '.2f')} mm",
+        f"  eta              {fmt(m['eta_min'])} .. {fmt(m['eta_max'])}",
+        f"  eta_s            {fmt(m['eta_s_min'])} .. {fmt(m['eta_s_max'])}",
+        f"  sway period      {period}",
+        f"  wall time        {result.wall_s:.2f} s integration, {result.build_s:.2f} s build, "
+        f"{result.n_steps} steps",
+    ]
+    lines += [f"  contact          {event.describe()}" for event in result.events]
+    lines.append(f"wrote {out}/: trajectory.csv, metrics.json, fig*.png")
+    return "\n".join(lines)
+
+
+def _run_simulate(args: argparse.Namespace) -> int:
+    problem = load_problem(args.problem if args.problem is not None else default_problem_path())
+    options = _options(problem, args.method)
+    drives, profile = _drives(problem, args.profile)
+    t_end = problem.manoeuvre.t_end if args.t_end is None else args.t_end
+    if not (math.isfinite(t_end) and t_end >= drives.end):
+        raise _UserError(
+            f"--t-end must be at least the end of the slewing motion T = {drives.end:g} s "
+            f"(the residual motion is measured after it), got {t_end:g}"
+        )
+    out = args.out if args.out is not None else Path("out") / problem.name
+
+    t_build = time.perf_counter()
+    crane = build_crane(problem)
+    crane_build_s = time.perf_counter() - t_build
+    progress = None if args.quiet else _progress_bar(t_end, sys.stderr)
+    result = simulate(crane.model, crane.static, drives, t_end, options, progress=progress)
+    if progress is not None and not result.success:
+        sys.stderr.write("\n")
+    if not result.success:
+        raise _FailedRun(
+            f"simulation failed ({result.status}): {result.message}; no files written to {out}"
+        )
+
+    metrics = compute_metrics(result).to_dict()
+    static = crane.static
+    record = {
+        **metrics,
+        "problem": problem.name,
+        "problem_file": problem.source,
+        "profile": profile,
+        "method": result.method,
+        "t_end": t_end,
+        "success": result.success,
+        "status": result.status,
+        "wall_s": result.wall_s,
+        "build_s": result.build_s,
+        "crane_build_s": crane_build_s,
+        "n_steps": result.n_steps,
+        "n_samples": int(result.t.size),
+        "options": {
+            "step": options.step,
+            "rtol": options.rtol,
+            "atol": options.atol,
+            "output_step": float(result.meta.get("output_step", options.output_step)),
+        },
+        "events": [
+            {"t": e.t, "before": MODE_NAMES[e.before], "after": MODE_NAMES[e.after]}
+            for e in result.events
+        ],
+        "static": _static_summary(result, static.l0, static.l_u0, static.cylinder_force),
+    }
+    with atomic_output_dir(out) as tmp:
+        write_trajectory_csv(tmp / "trajectory.csv", result)
+        write_json(tmp / "metrics.json", record)
+        plot_figures({Path(profile).stem if args.profile else profile: result}, tmp)
+    print(_summary(problem, profile, result, metrics, out))
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# Entry point
+# --------------------------------------------------------------------------------------------
+
+
+def _error(message: str) -> None:
+    # Library messages may span lines; the CLI promises a one-line error.
+    text = " ".join(message.split())
+    print(f"cranectl: error: {text}", file=sys.stderr)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``cranectl`` with the arguments `argv` (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit code: 0 success, 2 bad input or usage, 3 failed simulation, 130 interrupted.
+    """
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, usage errors: keep argparse's code
+        if exc.code is None:
+            return 0
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    try:
+        return int(args.handler(args))
+    except _FailedRun as exc:
+        _error(str(exc))
+        return EXIT_FAILED_RUN
+    except (_UserError, *_USER_ERRORS) as exc:
+        _error(str(exc))
+        return EXIT_USAGE
+    except OSError as exc:  # e.g. the output directory cannot be written
+        where = f"{exc.filename}: " if exc.filename else ""
+        _error(f"{where}{exc.strerror or exc}")
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        _error("interrupted; no files written")
+        return 130

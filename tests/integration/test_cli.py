@@ -1,0 +1,240 @@
+"""`cranectl simulate` end to end: files written, their content, and every error path.
+
+The CLI runs in-process through `main(argv)`; one subprocess run checks `python -m cranectl`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import subprocess
+import sys
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from cranectl import cli
+from cranectl.plotting import FIGURES
+from cranectl.problem import default_problem_path, load_default_problem
+from cranectl.results import TRAJECTORY_COLUMNS, read_trajectory_csv
+from cranectl.simulate import simulate as real_simulate
+from cranectl.trajectory import SimulationResult
+
+T_END = 20.0
+ISSUE_COLUMNS = (
+    "t phi_w phi psi load_x load_y load_z tip_x tip_y tip_z eta eta_s "
+    "chassis_x chassis_y chassis_z chassis_rx chassis_ry chassis_rz"
+).split()
+ISSUE_METRICS = (
+    "residual_sway_m residual_tip_m eta_max eta_min eta_s_max eta_s_min sway_period_s method wall_s"
+).split()
+
+
+@dataclass(frozen=True)
+class Run:
+    code: int
+    stdout: str
+    stderr: str
+
+
+def run(*argv: str) -> Run:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = cli.main(list(argv))
+    return Run(code, out.getvalue(), err.getvalue())
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+def existing_out(tmp_path: Path) -> tuple[Path, dict[str, bytes]]:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "trajectory.csv").write_text("t\n0\n")
+    (out / "notes.txt").write_text("results of an earlier run\n")
+    return out, snapshot(out)
+
+
+def assert_one_line_error(result: Run, code: int) -> str:
+    assert result.code == code
+    lines = result.stderr.strip().splitlines()
+    assert lines and lines[-1].startswith("cranectl: error: ")
+    assert "Traceback" not in result.stderr
+    return lines[-1]
+
+
+def assert_untouched(out: Path, before: dict[str, bytes]) -> None:
+    assert snapshot(out) == before
+    # no temporary directories left next to it
+    assert sorted(p.name for p in out.parent.iterdir() if p.name.startswith(".out")) == []
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Run, Path]:
+    out = tmp_path_factory.mktemp("cli") / "result"
+    return run("simulate", "--t-end", str(T_END), "--out", str(out)), out
+
+
+def test_simulate_writes_the_files(default_run: tuple[Run, Path]) -> None:
+    result, out = default_run
+    assert result.code == 0, result.stderr
+    for stem, _ in FIGURES:
+        png = out / f"{stem}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "trajectory.csv").is_file() and (out / "metrics.json").is_file()
+    assert str(out) in result.stdout
+    assert "100% t = 20.0 s" in result.stderr  # the progress bar reached the end
+
+
+def test_trajectory_csv_header_and_grid(default_run: tuple[Run, Path]) -> None:
+    _, out = default_run
+    header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
+    assert header[: len(TRAJECTORY_COLUMNS)] == [name for name, _ in TRAJECTORY_COLUMNS]
+    assert set(ISSUE_COLUMNS) <= set(header)
+    problem = load_default_problem()
+    table = read_trajectory_csv(out / "trajectory.csv")
+    n = round(T_END / problem.simulation.output_step) + 1
+    np.testing.assert_allclose(table["t"], np.linspace(0.0, T_END, n), atol=1e-9)
+    # the commanded angle is the cycloidal ramp of the problem file (eq. of the issue)
+    t, big_t, phi = table["t"], problem.manoeuvre.duration, problem.manoeuvre.slew_angle
+    s = np.clip(t / big_t, 0.0, 1.0)
+    cycloid = phi * (s - np.sin(2 * np.pi * s) / (2 * np.pi))
+    np.testing.assert_allclose(table["phi_w"], cycloid, atol=1e-8)
+
+
+def test_metrics_json(default_run: tuple[Run, Path]) -> None:
+    _, out = default_run
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert set(ISSUE_METRICS) <= set(metrics)
+    assert metrics["method"] == "cvodes" and metrics["success"] is True
+    assert metrics["t_end"] == T_END and metrics["problem"] == "dut0203_slew90"
+    assert metrics["profile"] == "cycloidal"
+    sway = metrics["residual_sway_m"]
+    assert isinstance(sway, float) and math.isfinite(sway) and sway > 0
+    assert metrics["wall_s"] > 0 and metrics["n_steps"] > 0
+
+    # independent recomputation from the CSV: max horizontal |L - G| for t >= T
+    table = read_trajectory_csv(out / "trajectory.csv")
+    after = table["t"] >= metrics["t_from"] - 1e-9
+    dx = table["load_x"][after] - table["tip_x"][after]
+    dy = table["load_y"][after] - table["tip_y"][after]
+    assert sway == pytest.approx(float(np.max(np.hypot(dx, dy))), rel=1e-6)
+
+    # the static state: the load hangs at rest, so the rope carries m g; it hangs h_0 above ground
+    problem = load_default_problem()
+    static = metrics["static"]
+    weight = problem.load.mass * problem.environment.gravity
+    assert static["rope_force"] == pytest.approx(weight, rel=1e-6)
+    ground = problem.environment.ground_height
+    height = ground + problem.initial.load_height
+    assert static["load_position"][2] == pytest.approx(height, abs=1e-6)
+    assert static["psi"] == pytest.approx(problem.initial.luffing_angle, abs=1e-9)
+    assert static["l0"] > 0 and static["l_u0"] > 0 and static["cylinder_force"] > 0
+
+
+def test_summary_matches_metrics(default_run: tuple[Run, Path]) -> None:
+    result, out = default_run
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert f"{metrics['residual_sway_m'] * 1e3:.1f} mm" in result.stdout
+
+
+def test_unknown_key_names_file_and_key_and_keeps_out(tmp_path: Path) -> None:
+    text = default_problem_path().read_text()
+    assert "\n[load]\n" in text
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace("\n[load]\n", '\n[load]\ncolour = "red"\n'))
+    out, before = existing_out(tmp_path)
+    line = assert_one_line_error(run("simulate", str(bad), "--out", str(out)), 2)
+    assert str(bad) in line and "load.colour" in line
+    assert_untouched(out, before)
+
+
+def test_missing_problem_file(tmp_path: Path) -> None:
+    missing = tmp_path / "nope.toml"
+    line = assert_one_line_error(run("simulate", str(missing), "--out", str(tmp_path / "o")), 2)
+    assert str(missing) in line and "not found" in line
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    ("content", "expected"),
+    [
+        ("t,phi_w\n0,0\n1,abc\n", "line 3"),  # not a number
+        ("time,phi_w\n0,0\n1,0.1\n", "no column 't'"),
+        ("t,phi_w\n0,0.1\n15,1.6\n", "initial slewing angle"),  # not absolute from phi_0 = 0
+    ],
+)
+def test_bad_profile_csv(tmp_path: Path, content: str, expected: str) -> None:
+    csv = tmp_path / "profile.csv"
+    csv.write_text(content)
+    out, before = existing_out(tmp_path)
+    line = assert_one_line_error(run("simulate", "--profile", str(csv), "--out", str(out)), 2)
+    assert str(csv) in line and expected in line
+    assert_untouched(out, before)
+
+
+def test_unknown_method_is_a_usage_error(tmp_path: Path) -> None:
+    result = run("simulate", "--method", "euler", "--out", str(tmp_path / "o"))
+    assert result.code == 2
+    assert "invalid choice: 'euler'" in result.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_t_end_before_the_end_of_the_slew(tmp_path: Path) -> None:
+    line = assert_one_line_error(run("simulate", "--t-end", "5", "--out", str(tmp_path / "o")), 2)
+    assert "--t-end" in line
+    assert not (tmp_path / "o").exists()
+
+
+def test_failed_simulation_exits_3_and_writes_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def diverging(*args: Any, **kwargs: Any) -> SimulationResult:
+        model, static, drives, _t_end, options = args
+        result = real_simulate(model, static, drives, 0.5, options)
+        message = "state blew up near t = 0.5 s"
+        return replace(result, success=False, status="diverged", message=message)
+
+    monkeypatch.setattr(cli, "simulate", diverging)
+    out, before = existing_out(tmp_path)
+    line = assert_one_line_error(run("simulate", "--quiet", "--out", str(out)), 3)
+    assert "diverged" in line and "t = 0.5 s" in line
+    assert_untouched(out, before)
+
+
+def test_failure_while_writing_leaves_out_untouched(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def short(*args: Any, **kwargs: Any) -> SimulationResult:
+        model, static, drives, _t_end, options = args
+        return replace(real_simulate(model, static, drives, 0.5, options), slew_end=0.0)
+
+    def failing_plots(results: object, out_dir: Path) -> list[Path]:
+        (Path(out_dir) / "fig08_drive.png").write_bytes(b"partial")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(cli, "simulate", short)
+    monkeypatch.setattr(cli, "plot_figures", failing_plots)
+    out, before = existing_out(tmp_path)
+    line = assert_one_line_error(run("simulate", "--quiet", "--out", str(out)), 2)
+    assert "No space left on device" in line
+    assert_untouched(out, before)
+
+
+def test_python_m_cranectl_help() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "cranectl", "simulate", "--help"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    for flag in ("--profile", "--method", "--out", "--t-end", "--quiet"):
+        assert flag in proc.stdout
