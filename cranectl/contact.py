@@ -26,7 +26,16 @@ import numpy as np
 from cranectl.model import CraneModel
 from cranectl.trajectory import AIR, SLIDE, STICK
 
-__all__ = ["EVENT_NAMES", "V_STOP", "ContactFunctions", "contact_functions", "mode_after", "initial_mode"]
+__all__ = [
+    "EVENT_NAMES",
+    "V_STOP",
+    "ContactFunctions",
+    "apply_switch",
+    "contact_functions",
+    "impact",
+    "initial_mode",
+    "mode_after",
+]
 
 EVENT_NAMES = ("touchdown", "lift", "grip", "moving")
 WATCHED = {AIR: ("touchdown",), STICK: ("lift", "grip"), SLIDE: ("lift", "moving")}
@@ -64,7 +73,9 @@ def contact_functions(model: CraneModel) -> ContactFunctions:
     xdot_stick[n + load.start : n + load.stop] = 0
 
     # Friction opposes the sliding velocity; from rest it opposes the pull that started the slide.
-    direction = ca.if_else(speed > 1e-9, v_xy / ca.fmax(speed, 1e-300), pull / ca.fmax(ca.norm_2(pull), 1e-300))
+    direction = ca.if_else(
+        speed > 1e-9, v_xy / ca.fmax(speed, 1e-300), pull / ca.fmax(ca.norm_2(pull), 1e-300)
+    )
     acc_slide = (pull - mu * r_z * direction) / m_l
     xdot_slide = ca.MX(xdot_air)
     xdot_slide[load.start + 2] = 0
@@ -74,7 +85,11 @@ def contact_functions(model: CraneModel) -> ContactFunctions:
     args, names = [x, u, p], ["x", "u", "p"]
     odes = {
         mode: ca.Function(f"crane_ode_{label}", args, [expr], names, ["xdot"])
-        for mode, label, expr in ((AIR, "air", xdot_air), (STICK, "stick", xdot_stick), (SLIDE, "slide", xdot_slide))
+        for mode, label, expr in (
+            (AIR, "air", xdot_air),
+            (STICK, "stick", xdot_stick),
+            (SLIDE, "slide", xdot_slide),
+        )
     }
     z_load = x[load.start + 2]
     events = ca.Function(
@@ -98,7 +113,7 @@ def initial_mode(events: np.ndarray, tol: float = 1e-9) -> int:
 def mode_after(mode: int, event: str, events: np.ndarray) -> int:
     """The mode that follows `event` in `mode`, given the event values at the switching state."""
     _, lift, grip, moving = events
-    if event == "touchdown":
+    if event == "touchdown":  # events of the state after the impact
         if lift <= 0:
             return AIR
         return STICK if (moving <= 0 and grip > 0) else SLIDE
@@ -111,12 +126,17 @@ def mode_after(mode: int, event: str, events: np.ndarray) -> int:
     raise ValueError(f"unknown contact event {event!r}")
 
 
-def apply_switch(x: np.ndarray, n: int, load: slice, z_g: float, before: int, after: int) -> np.ndarray:
-    """State after a mode switch: an inelastic touchdown, or the load caught by static friction."""
+def impact(x: np.ndarray, n: int, load: slice, z_g: float) -> np.ndarray:
+    """State just after the load hits the ground: on the plane, its vertical velocity lost (inelastic)."""
     x = np.array(x, dtype=float, copy=True)
-    if after in (STICK, SLIDE):
-        x[load.start + 2] = z_g
-        x[n + load.start + 2] = 0.0
+    x[load.start + 2] = z_g
+    x[n + load.start + 2] = 0.0
+    return x
+
+
+def apply_switch(x: np.ndarray, n: int, load: slice, after: int) -> np.ndarray:
+    """State on entering mode `after`: a load caught by static friction stops."""
+    x = np.array(x, dtype=float, copy=True)
     if after == STICK:
         x[n + load.start : n + load.stop] = 0.0
     return x

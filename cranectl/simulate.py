@@ -22,13 +22,21 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import brentq
 
-from cranectl.contact import EVENT_NAMES, WATCHED, ContactFunctions, apply_switch, contact_functions
+from cranectl.contact import (
+    EVENT_NAMES,
+    V_STOP,
+    WATCHED,
+    ContactFunctions,
+    apply_switch,
+    contact_functions,
+    impact,
+    mode_after,
+)
 from cranectl.contact import initial_mode as _initial_mode
-from cranectl.contact import mode_after
 from cranectl.drives import Drive, Hold
 from cranectl.model import CraneModel
 from cranectl.statics import StaticState
-from cranectl.trajectory import ContactEvent, SimulationResult
+from cranectl.trajectory import SLIDE, ContactEvent, SimulationResult
 
 __all__ = ["METHODS", "DriveSet", "SimulationOptions", "simulate"]
 
@@ -109,7 +117,12 @@ class _Stepper:
     """Integrates one contact mode over whole chunks of the output grid, or over an arbitrary interval."""
 
     def __init__(
-        self, model: CraneModel, contact: ContactFunctions, drives: DriveSet, l0: float, opts: SimulationOptions
+        self,
+        model: CraneModel,
+        contact: ContactFunctions,
+        drives: DriveSet,
+        l0: float,
+        opts: SimulationOptions,
     ) -> None:
         self.opts = opts
         self.n_x = model.n_states
@@ -152,9 +165,7 @@ class _Stepper:
             k_sub = round(dt / self.opts.step)
             sample = self._rk4_function(mode, dt, k_sub)
             acc = sample.mapaccum("rk4_chunk", n_samples)
-            fn = ca.Function(
-                "chunk", [x, t0, p], [acc(x, t0 + ca.DM(np.arange(n_samples) * dt).T, p)]
-            )
+            fn = ca.Function("chunk", [x, t0, p], [acc(x, t0 + ca.DM(np.arange(n_samples) * dt).T, p)])
         self._cache[key] = fn
         self.build_s += time.perf_counter() - t_build
         return fn
@@ -174,7 +185,9 @@ class _Stepper:
             xk = step(xk, t + i * h, p)
         return ca.Function("rk4_interval", [x, t, p], [xk])
 
-    def chunk(self, mode: int, x0: np.ndarray, t0: float, p: np.ndarray, n_samples: int, dt: float) -> np.ndarray:
+    def chunk(
+        self, mode: int, x0: np.ndarray, t0: float, p: np.ndarray, n_samples: int, dt: float
+    ) -> np.ndarray:
         """States (2n, n_samples) at t0 + dt, ..., t0 + n_samples dt."""
         fn = self._grid_function(mode, n_samples, dt)
         if self.opts.method == "cvodes":
@@ -193,12 +206,21 @@ class _Stepper:
         key = ("span", mode)
         if key not in self._cache:
             t_build = time.perf_counter()
-            x, p_s, t_s, d_s = ca.MX.sym("x", self.n_x), ca.MX.sym("p", self.n_p), ca.MX.sym("t0"), ca.MX.sym("d")
+            x, p_s, t_s, d_s = (
+                ca.MX.sym("x", self.n_x),
+                ca.MX.sym("p", self.n_p),
+                ca.MX.sym("t0"),
+                ca.MX.sym("d"),
+            )
             if self.opts.method == "cvodes":
                 tau = ca.MX.sym("tau")
                 ode = d_s * self._ode_expr(mode, x, t_s + d_s * tau, p_s)
                 dae = {"x": x, "p": ca.vertcat(p_s, t_s, d_s), "t": tau, "ode": ode}
-                opts = {"reltol": self.opts.rtol, "abstol": self.opts.atol, "max_num_steps": self.opts.max_steps}
+                opts = {
+                    "reltol": self.opts.rtol,
+                    "abstol": self.opts.atol,
+                    "max_num_steps": self.opts.max_steps,
+                }
                 integ = ca.integrator("span_cvodes", "cvodes", dae, 0.0, 1.0, opts)
                 fn = ca.Function("span", [x, t_s, d_s, p_s], [integ(x0=x, p=ca.vertcat(p_s, t_s, d_s))["xf"]])
             else:
@@ -209,12 +231,23 @@ class _Stepper:
         if fn is not None:
             return np.array(fn(x0, t0, length, p)).ravel()
         n_sub = max(1, math.ceil(length / self.opts.step - 1e-9))
-        key_rk = ("span_rk4", mode, n_sub, length)
+        key_rk = ("step_rk4", mode)
         if key_rk not in self._cache:
-            self._cache[key_rk] = self._rk4_function(mode, length, n_sub)
-        rk = self._cache[key_rk]
+            self._cache[key_rk] = self._rk4_step(mode)
+        step, h, x = self._cache[key_rk], length / n_sub, np.asarray(x0, float)
+        for k in range(n_sub):
+            x = np.array(step(x, t0 + k * h, h, p)).ravel()
         self.n_steps += n_sub
-        return np.array(rk(x0, t0, p)).ravel()
+        return x
+
+    def _rk4_step(self, mode: int) -> ca.Function:
+        """One RK4 step of a given length: (x, t, h, p) -> x(t + h)."""
+        x, t, h, p = ca.MX.sym("x", self.n_x), ca.MX.sym("t"), ca.MX.sym("h"), ca.MX.sym("p", self.n_p)
+        k1 = self._ode_expr(mode, x, t, p)
+        k2 = self._ode_expr(mode, x + h / 2 * k1, t + h / 2, p)
+        k3 = self._ode_expr(mode, x + h / 2 * k2, t + h / 2, p)
+        k4 = self._ode_expr(mode, x + h * k3, t + h, p)
+        return ca.Function("rk4_step_h", [x, t, h, p], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
 
 
 def _watched_crossing(values_prev: np.ndarray, values: np.ndarray, mode: int) -> list[str]:
@@ -276,6 +309,7 @@ def simulate(
     contact = _contact_cache(model)
     stepper = _Stepper(model, contact, drives, static.l0, opts)
     p = np.asarray(static.p, float)
+    z_g = float(p[model.params.index("z_g")][0])
     t_grid = np.arange(n_out + 1) * dt
 
     states = np.empty((n_out + 1, 2 * n))
@@ -292,7 +326,36 @@ def simulate(
     status, message = "ok", ""
     i = 0
     wall0 = time.perf_counter()
+    m_load = float(p[model.params.index("m_L")][0])
+    mu = float(p[model.params.index("mu")][0])
     while i < n_out:
+        if mode == SLIDE:
+            # Friction stops a slow load within milliseconds: step to the stop in shrinking spans
+            try:
+                mode, states[i + 1], switches = _slide_interval(
+                    stepper,
+                    contact,
+                    drives,
+                    static.l0,
+                    states[i],
+                    t_grid[i],
+                    t_grid[i + 1],
+                    p,
+                    m_load,
+                    mu,
+                    z_g,
+                    n,
+                    model.coords.load,
+                )
+            except RuntimeError as err:
+                status, message = _failure(err, t_grid[i])
+                break
+            events.extend(switches)
+            modes[i + 1] = mode
+            i += 1
+            if progress is not None:
+                progress(i / n_out)
+            continue
         count = min(per_chunk, n_out - i)
         try:
             block = stepper.chunk(mode, states[i], t_grid[i], p, count, dt).T
@@ -321,14 +384,34 @@ def simulate(
             i += hit
             name = _watched_crossing(prev[hit], ev[hit], mode)[0]
             try:
-                t_ev, x_ev = _locate(stepper, contact, drives, static.l0, mode, name, states[i], t_grid[i], dt, p)
-                ev_at = np.array(contact.events(x_ev, drives.evaluate(np.array([t_ev]), static.l0)[0], p)).ravel()
-                new_mode = mode_after(mode, name, ev_at)
-                x_new = apply_switch(x_ev, n, model.coords.load, float(p[model.params.index("z_g")]), mode, new_mode)
+                t_ev, x_ev = _locate(
+                    stepper, contact, drives, static.l0, mode, name, states[i], t_grid[i], dt, p
+                )
+                new_mode, x_new = _switch(
+                    contact, drives, static.l0, p, mode, name, t_ev, x_ev, z_g, n, model.coords.load
+                )
                 if new_mode != mode:
                     events.append(ContactEvent(t=t_ev, before=mode, after=new_mode))
                 mode = new_mode
-                states[i + 1] = stepper.span(mode, x_new, t_ev, t_grid[i + 1], p)
+                if mode == SLIDE:
+                    mode, states[i + 1], more = _slide_interval(
+                        stepper,
+                        contact,
+                        drives,
+                        static.l0,
+                        x_new,
+                        t_ev,
+                        t_grid[i + 1],
+                        p,
+                        m_load,
+                        mu,
+                        z_g,
+                        n,
+                        model.coords.load,
+                    )
+                    events.extend(more)
+                else:
+                    states[i + 1] = stepper.span(mode, x_new, t_ev, t_grid[i + 1], p)
             except RuntimeError as err:
                 status, message = _failure(err, t_grid[i])
                 break
@@ -358,6 +441,67 @@ def simulate(
         n_steps=stepper.n_steps,
         meta={"t_end": t_end, "output_step": dt, "step": opts.step, "rtol": opts.rtol, "atol": opts.atol},
     )
+
+
+def _switch(
+    contact: ContactFunctions,
+    drives: DriveSet,
+    l0: float,
+    p: np.ndarray,
+    mode: int,
+    name: str,
+    t_ev: float,
+    x_ev: np.ndarray,
+    z_g: float,
+    n: int,
+    load: slice,
+) -> tuple[int, np.ndarray]:
+    """Mode and state after the event `name` at (t_ev, x_ev)."""
+    x_new = impact(x_ev, n, load, z_g) if name == "touchdown" else x_ev
+    ev_at = np.array(contact.events(x_new, drives.evaluate(np.array([t_ev]), l0)[0], p)).ravel()
+    new_mode = mode_after(mode, name, ev_at)
+    return new_mode, apply_switch(x_new, n, load, new_mode)
+
+
+def _slide_interval(
+    stepper: _Stepper,
+    contact: ContactFunctions,
+    drives: DriveSet,
+    l0: float,
+    x: np.ndarray,
+    t: float,
+    t_next: float,
+    p: np.ndarray,
+    m_load: float,
+    mu: float,
+    z_g: float,
+    n: int,
+    load: slice,
+) -> tuple[int, np.ndarray, list[ContactEvent]]:
+    """Advance a sliding load to the next grid time in spans short enough to catch it stopping."""
+    mode, switches = SLIDE, []
+    k_lift, k_moving = EVENT_NAMES.index("lift"), EVENT_NAMES.index("moving")
+    for _ in range(10_000):
+        if t >= t_next - 1e-12 * max(1.0, t_next):
+            return mode, x, switches
+        if mode != SLIDE:
+            return mode, stepper.span(mode, x, t, t_next, p), switches
+        ev = np.array(contact.events(x, drives.evaluate(np.array([t]), l0)[0], p)).ravel()
+        decel = mu * max(ev[k_lift], 0.0) / m_load
+        speed = ev[k_moving] + V_STOP
+        sub = t_next - t if decel == 0 else min(t_next - t, max(0.5 * speed / decel, 1e-7))
+        x_new = stepper.span(mode, x, t, t + sub, p)
+        ev_new = np.array(contact.events(x_new, drives.evaluate(np.array([t + sub]), l0)[0], p)).ravel()
+        crossing = _watched_crossing(ev, ev_new, mode)
+        if not crossing:
+            t, x = t + sub, x_new
+            continue
+        t_ev, x_ev = _locate(stepper, contact, drives, l0, mode, crossing[0], x, t, sub, p)
+        new_mode, x = _switch(contact, drives, l0, p, mode, crossing[0], t_ev, x_ev, z_g, n, load)
+        if new_mode != mode:
+            switches.append(ContactEvent(t=t_ev, before=mode, after=new_mode))
+        mode, t = new_mode, t_ev
+    raise RuntimeError("too many sliding sub-steps in one output interval")
 
 
 def _failure(err: RuntimeError, t: float) -> tuple[str, str]:
