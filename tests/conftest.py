@@ -7,8 +7,8 @@ import pytest
 
 matplotlib.use("Agg")
 
-from cranectl.crane import Crane, build_crane  # noqa: E402
-from cranectl.problem import Problem, load_default_problem  # noqa: E402
+from cranectl.crane import Crane, build_crane
+from cranectl.problem import Problem, load_default_problem
 
 
 @pytest.fixture(scope="session")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cranectl.crane import Crane, build_crane, manoeuvre_drives
-from cranectl.drives import Cycloidal, Hold, SampledDrive
+from cranectl.drives import Hold, SampledDrive
 from cranectl.metrics import dominant_period
 from cranectl.problem import Problem, with_values
 from cranectl.simulate import DriveSet, SimulationOptions, simulate
