@@ -103,7 +103,8 @@ def manoeuvre_drives(problem: Problem, profile: Drive | None = None) -> DriveSet
                 start=phi0,
             )
         elif man.profile == "csv":
-            assert man.csv is not None  # the loader guarantees it
+            if man.csv is None:
+                raise ValueError("manoeuvre.csv: the csv profile needs a path")
             profile = read_profile_csv(man.csv)
         else:  # pragma: no cover - the loader rejects other names
             raise ValueError(f"unknown profile {man.profile!r}")
