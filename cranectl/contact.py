@@ -48,6 +48,7 @@ class ContactFunctions:
 
     ode: dict[int, ca.Function]
     events: ca.Function  # (x, u, p) -> (4,) in the order of EVENT_NAMES
+    deceleration: ca.Function  # (x, u, p) -> slowing-down rate of a sliding load along its velocity, m/s^2
 
 
 def contact_functions(model: CraneModel) -> ContactFunctions:
@@ -73,9 +74,7 @@ def contact_functions(model: CraneModel) -> ContactFunctions:
     xdot_stick[n + load.start : n + load.stop] = 0
 
     # Friction opposes the sliding velocity; from rest it opposes the pull that started the slide.
-    direction = ca.if_else(
-        speed > 1e-9, v_xy / ca.fmax(speed, 1e-300), pull / ca.fmax(ca.norm_2(pull), 1e-300)
-    )
+    direction = ca.if_else(speed > 1e-9, v_xy / ca.fmax(speed, 1e-300), pull / ca.fmax(ca.norm_2(pull), 1e-300))
     acc_slide = (pull - mu * r_z * direction) / m_l
     xdot_slide = ca.MX(xdot_air)
     xdot_slide[load.start + 2] = 0
@@ -99,7 +98,11 @@ def contact_functions(model: CraneModel) -> ContactFunctions:
         names,
         ["events"],
     )
-    return ContactFunctions(ode=odes, events=events)
+    along = v_xy / ca.fmax(speed, 1e-300)
+    deceleration = ca.Function(
+        "slide_deceleration", args, [(mu * r_z - ca.dot(pull, along)) / m_l], names, ["deceleration"]
+    )
+    return ContactFunctions(ode=odes, events=events, deceleration=deceleration)
 
 
 def initial_mode(events: np.ndarray, tol: float = 1e-9) -> int:

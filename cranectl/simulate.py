@@ -185,9 +185,7 @@ class _Stepper:
             xk = step(xk, t + i * h, p)
         return ca.Function("rk4_interval", [x, t, p], [xk])
 
-    def chunk(
-        self, mode: int, x0: np.ndarray, t0: float, p: np.ndarray, n_samples: int, dt: float
-    ) -> np.ndarray:
+    def chunk(self, mode: int, x0: np.ndarray, t0: float, p: np.ndarray, n_samples: int, dt: float) -> np.ndarray:
         """States (2n, n_samples) at t0 + dt, ..., t0 + n_samples dt."""
         fn = self._grid_function(mode, n_samples, dt)
         if self.opts.method == "cvodes":
@@ -252,9 +250,7 @@ class _Stepper:
 
 def _watched_crossing(values_prev: np.ndarray, values: np.ndarray, mode: int) -> list[str]:
     return [
-        name
-        for name in WATCHED[mode]
-        if values_prev[EVENT_NAMES.index(name)] > 0 >= values[EVENT_NAMES.index(name)]
+        name for name in WATCHED[mode] if values_prev[EVENT_NAMES.index(name)] > 0 >= values[EVENT_NAMES.index(name)]
     ]
 
 
@@ -326,11 +322,14 @@ def simulate(
     status, message = "ok", ""
     i = 0
     wall0 = time.perf_counter()
-    m_load = float(p[model.params.index("m_L")][0])
-    mu = float(p[model.params.index("mu")][0])
     while i < n_out:
+        count = min(per_chunk, n_out - i)
         if mode == SLIDE:
-            # Friction stops a slow load within milliseconds: step to the stop in shrinking spans
+            # A sliding load cannot stop sooner than speed / (largest deceleration): sample-wise event watching
+            # is safe for half of that; closer to the stop, step in shrinking spans (friction stops it in ms).
+            count = min(count, _slide_samples(contact, states[i], u_grid[i], p, dt))
+            count = 2 ** int(math.log2(count)) if count >= 2 else count  # few distinct integrators to build
+        if mode == SLIDE and count < 2:
             try:
                 mode, states[i + 1], switches = _slide_interval(
                     stepper,
@@ -341,8 +340,6 @@ def simulate(
                     t_grid[i],
                     t_grid[i + 1],
                     p,
-                    m_load,
-                    mu,
                     z_g,
                     n,
                     model.coords.load,
@@ -356,7 +353,6 @@ def simulate(
             if progress is not None:
                 progress(i / n_out)
             continue
-        count = min(per_chunk, n_out - i)
         try:
             block = stepper.chunk(mode, states[i], t_grid[i], p, count, dt).T
         except RuntimeError as err:
@@ -384,9 +380,7 @@ def simulate(
             i += hit
             name = _watched_crossing(prev[hit], ev[hit], mode)[0]
             try:
-                t_ev, x_ev = _locate(
-                    stepper, contact, drives, static.l0, mode, name, states[i], t_grid[i], dt, p
-                )
+                t_ev, x_ev = _locate(stepper, contact, drives, static.l0, mode, name, states[i], t_grid[i], dt, p)
                 new_mode, x_new = _switch(
                     contact, drives, static.l0, p, mode, name, t_ev, x_ev, z_g, n, model.coords.load
                 )
@@ -403,8 +397,6 @@ def simulate(
                         t_ev,
                         t_grid[i + 1],
                         p,
-                        m_load,
-                        mu,
                         z_g,
                         n,
                         model.coords.load,
@@ -463,6 +455,17 @@ def _switch(
     return new_mode, apply_switch(x_new, n, load, new_mode)
 
 
+SLIDE_HORIZON = 0.5  # s: longest chunk of a sliding load, so a stop is never far from a check
+
+
+def _slide_samples(contact: ContactFunctions, x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float) -> int:
+    """Output samples a sliding load can safely be integrated over: half its shortest possible stopping time."""
+    speed = float(np.array(contact.events(x, u, p))[EVENT_NAMES.index("moving"), 0]) + V_STOP
+    decel = float(contact.deceleration(x, u, p))
+    horizon = SLIDE_HORIZON if decel <= 0 else min(SLIDE_HORIZON, 0.5 * speed / decel)
+    return int(horizon / dt)
+
+
 def _slide_interval(
     stepper: _Stepper,
     contact: ContactFunctions,
@@ -472,24 +475,23 @@ def _slide_interval(
     t: float,
     t_next: float,
     p: np.ndarray,
-    m_load: float,
-    mu: float,
     z_g: float,
     n: int,
     load: slice,
 ) -> tuple[int, np.ndarray, list[ContactEvent]]:
     """Advance a sliding load to the next grid time in spans short enough to catch it stopping."""
     mode, switches = SLIDE, []
-    k_lift, k_moving = EVENT_NAMES.index("lift"), EVENT_NAMES.index("moving")
+    k_moving = EVENT_NAMES.index("moving")
     for _ in range(10_000):
         if t >= t_next - 1e-12 * max(1.0, t_next):
             return mode, x, switches
         if mode != SLIDE:
             return mode, stepper.span(mode, x, t, t_next, p), switches
-        ev = np.array(contact.events(x, drives.evaluate(np.array([t]), l0)[0], p)).ravel()
-        decel = mu * max(ev[k_lift], 0.0) / m_load
+        u_now = drives.evaluate(np.array([t]), l0)[0]
+        ev = np.array(contact.events(x, u_now, p)).ravel()
+        decel = float(contact.deceleration(x, u_now, p))
         speed = ev[k_moving] + V_STOP
-        sub = t_next - t if decel == 0 else min(t_next - t, max(0.5 * speed / decel, 1e-7))
+        sub = t_next - t if decel <= 0 else min(t_next - t, max(0.5 * speed / decel, 1e-7))
         x_new = stepper.span(mode, x, t, t + sub, p)
         ev_new = np.array(contact.events(x_new, drives.evaluate(np.array([t + sub]), l0)[0], p)).ravel()
         crossing = _watched_crossing(ev, ev_new, mode)

@@ -60,7 +60,6 @@ def test_lowering_rest_hoisting_and_setting_down_again(low_crane: Crane) -> None
     assert np.all(load[flying][:, 2] > 0) and np.all(result.modes[flying] == AIR)
 
 
-@pytest.mark.slow
 def test_horizontal_pull_below_friction_holds_and_above_it_slides(low_crane: Crane) -> None:
     crane = low_crane
     r_d = crane.problem.hoist.drum_radius
