@@ -112,9 +112,7 @@ def _add_simulate(commands: Any) -> None:
         metavar="S",
         help="end of the simulated time, s; default: [manoeuvre].t_end",
     )
-    p.add_argument(
-        "--quiet", action="store_true", help="no progress bar (the summary is still printed)"
-    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar (the summary is still printed)")
     p.set_defaults(handler=_run_simulate)
 
 
@@ -194,9 +192,7 @@ def _static_summary(result: SimulationResult, l0: float, l_u0: float, force: flo
     }
 
 
-def _summary(
-    problem: Problem, profile: str, result: SimulationResult, metrics: dict, out: Path
-) -> str:
+def _summary(problem: Problem, profile: str, result: SimulationResult, metrics: dict, out: Path) -> str:
     def fmt(value: float | None, scale: float = 1.0, spec: str = ".4g") -> str:
         return "n/a" if value is None or not math.isfinite(value) else format(value * scale, spec)
 
@@ -204,16 +200,14 @@ def _summary(
     period = fmt(m["sway_period_s"], 1.0, ".3f")
     period = "n/a (fewer than 2 sway cycles after T)" if period == "n/a" else f"{period} s"
     lines = [
-        f"cranectl simulate: {problem.name}, profile {profile}, {result.method}, "
-        f"t = 0 .. {result.t[-1]:g} s",
+        f"cranectl simulate: {problem.name}, profile {profile}, {result.method}, t = 0 .. {result.t[-1]:g} s",
         f"  residual sway    {fmt(m['residual_sway_m'], 1e3, '.1f')} mm "
         f"(max horizontal |load - tip| for t >= {m['t_from']:g} s)",
         f"  residual tip     {fmt(m['residual_tip_m'], 1e3, '.2f')} mm",
         f"  eta              {fmt(m['eta_min'])} .. {fmt(m['eta_max'])}",
         f"  eta_s            {fmt(m['eta_s_min'])} .. {fmt(m['eta_s_max'])}",
         f"  sway period      {period}",
-        f"  wall time        {result.wall_s:.2f} s integration, {result.build_s:.2f} s build, "
-        f"{result.n_steps} steps",
+        f"  wall time        {result.wall_s:.2f} s integration, {result.build_s:.2f} s build, {result.n_steps} steps",
     ]
     lines += [f"  contact          {event.describe()}" for event in result.events]
     lines.append(f"wrote {out}/: trajectory.csv, metrics.json, fig*.png")
@@ -240,9 +234,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
     if progress is not None and not result.success:
         sys.stderr.write("\n")
     if not result.success:
-        raise _FailedRun(
-            f"simulation failed ({result.status}): {result.message}; no files written to {out}"
-        )
+        raise _FailedRun(f"simulation failed ({result.status}): {result.message}; no files written to {out}")
 
     metrics = compute_metrics(result).to_dict()
     static = crane.static
@@ -266,10 +258,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
             "atol": options.atol,
             "output_step": float(result.meta.get("output_step", options.output_step)),
         },
-        "events": [
-            {"t": e.t, "before": MODE_NAMES[e.before], "after": MODE_NAMES[e.after]}
-            for e in result.events
-        ],
+        "events": [{"t": e.t, "before": MODE_NAMES[e.before], "after": MODE_NAMES[e.after]} for e in result.events],
         "static": _static_summary(result, static.l0, static.l_u0, static.cylinder_force),
     }
     with atomic_output_dir(out) as tmp:

@@ -1,0 +1,317 @@
+"""Side-by-side run of cranectl and the Exudyn model, and the table of their discrepancies.
+
+Per output (eta, load sway, eta_s, chassis z, y, rx): each model's dominant period after the slew, their ratio,
+the amplitude ratio after the slew (amplitude = half the peak-to-peak range over [T, t_end]; for the sway the
+largest horizontal load-tip distance), the largest difference during [0, T], and each model's wall time. A further
+row gives the largest distance between the two load paths during [0, T].
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cranectl.crane import build_crane
+from cranectl.metrics import dominant_period
+from cranectl.plotting import figure
+from cranectl.problem import Problem
+from cranectl.results import atomic_write_bytes
+from cranectl.simulate import DriveSet, SimulationOptions, simulate
+from cranectl.trajectory import SimulationResult
+from cranectl.verify.exudyn_model import ExudynOptions, simulate_exudyn
+
+__all__ = [
+    "COMPARED",
+    "VERIFY_FIGURES",
+    "Discrepancy",
+    "Verification",
+    "compare_results",
+    "run_verification",
+    "table_markdown",
+    "write_verification",
+]
+
+VERIFY_FIGURES = (
+    "fig09_eta",
+    "fig10_load_path",
+    "fig11_tip_path",
+    "fig12_eta_s",
+    "fig13_chassis_z",
+    "fig14_chassis_y",
+    "fig15_chassis_rx",
+)
+
+
+def _sway_xy(r: SimulationResult) -> np.ndarray:
+    return np.asarray(r.outputs["load"])[:, :2] - np.asarray(r.outputs["tip"])[:, :2]
+
+
+def _principal(xy: np.ndarray) -> np.ndarray:
+    centred = xy - xy.mean(axis=0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    return centred @ vt[0]
+
+
+# name -> (unit, signal of a result); the sway is handled as a planar vector
+COMPARED: dict[str, tuple[str, Callable[[SimulationResult], np.ndarray]]] = {
+    "eta": ("-", lambda r: np.asarray(r.outputs["eta"]).reshape(-1)),
+    "load_sway": ("m", lambda r: np.linalg.norm(_sway_xy(r), axis=1)),
+    "eta_s": ("-", lambda r: np.asarray(r.outputs["eta_s"]).reshape(-1)),
+    "chassis_z": ("m", lambda r: np.asarray(r.outputs["chassis_position"])[:, 2]),
+    "chassis_y": ("m", lambda r: np.asarray(r.outputs["chassis_position"])[:, 1]),
+    "chassis_rx": ("rad", lambda r: np.asarray(r.outputs["chassis_angles"])[:, 0]),
+}
+
+
+@dataclass(frozen=True)
+class Discrepancy:
+    """One row of the table.
+
+    Attributes
+    ----------
+    output : str
+        Output name (see `COMPARED`), or ``"load_path"``.
+    unit : str
+        Unit of `max_diff_slew` (and of the signal).
+    period_cranectl, period_exudyn : float
+        Dominant period after T, s (nan if undefined).
+    period_ratio : float
+        period_exudyn / period_cranectl, -.
+    amplitude_cranectl, amplitude_exudyn : float
+        Amplitude after T, in `unit`.
+    amplitude_ratio : float
+        amplitude_exudyn / amplitude_cranectl, -.
+    max_diff_slew : float
+        Largest |cranectl - Exudyn| during [0, T], in `unit`.
+    wall_cranectl, wall_exudyn : float
+        Integration wall time of each model for the whole run, s.
+    """
+
+    output: str
+    unit: str
+    period_cranectl: float
+    period_exudyn: float
+    period_ratio: float
+    amplitude_cranectl: float
+    amplitude_exudyn: float
+    amplitude_ratio: float
+    max_diff_slew: float
+    wall_cranectl: float
+    wall_exudyn: float
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Both runs and their discrepancy table."""
+
+    cranectl: SimulationResult
+    exudyn: SimulationResult
+    rows: tuple[Discrepancy, ...]
+
+    def row(self, output: str) -> Discrepancy:
+        """The row of one output."""
+        for r in self.rows:
+            if r.output == output:
+                return r
+        raise KeyError(f"no row {output!r}; rows: {', '.join(r.output for r in self.rows)}")
+
+
+def _ratio(a: float, b: float) -> float:
+    return b / a if math.isfinite(a) and math.isfinite(b) and a != 0 else float("nan")
+
+
+def _on_grid(t: np.ndarray, t_src: np.ndarray, x: np.ndarray) -> np.ndarray:
+    if x.ndim == 1:
+        return np.interp(t, t_src, x)
+    return np.column_stack([np.interp(t, t_src, x[:, k]) for k in range(x.shape[1])])
+
+
+def compare_results(cranectl: SimulationResult, exudyn: SimulationResult) -> tuple[Discrepancy, ...]:
+    """The discrepancy rows of two results of the same manoeuvre (Exudyn's resampled onto cranectl's grid).
+
+    Parameters
+    ----------
+    cranectl, exudyn : SimulationResult
+        Need outputs load, tip, eta, eta_s, chassis_position, chassis_angles; the same slew end T.
+
+    Returns
+    -------
+    tuple of Discrepancy
+    """
+    t = np.asarray(cranectl.t, float)
+    t_e = np.asarray(exudyn.t, float)
+    t_slew = float(cranectl.slew_end)
+    if t_e[-1] < t[-1] - 1e-9 or t_e[0] > t[0] + 1e-9:
+        raise ValueError(f"the Exudyn run covers {t_e[0]:g}..{t_e[-1]:g} s, cranectl's {t[0]:g}..{t[-1]:g} s")
+    during = t <= t_slew + 1e-9
+    after = t >= t_slew - 1e-9
+    if np.count_nonzero(after) < 4:
+        raise ValueError(f"too few samples after the slew end T = {t_slew:g} s to compare residual motion")
+    rows = []
+    for name, (unit, signal) in COMPARED.items():
+        a = signal(cranectl)
+        b = _on_grid(t, t_e, signal(exudyn))
+        if name == "load_sway":
+            # The period of a planar sway is that of its projection on the main direction
+            xy_a, xy_b = _sway_xy(cranectl)[after], _on_grid(t, t_e, _sway_xy(exudyn))[after]
+            p_a, p_b = dominant_period(t[after], _principal(xy_a)), dominant_period(t[after], _principal(xy_b))
+            amp_a, amp_b = float(np.max(a[after])), float(np.max(b[after]))
+        else:
+            p_a, p_b = dominant_period(t[after], a[after]), dominant_period(t[after], b[after])
+            amp_a, amp_b = 0.5 * float(np.ptp(a[after])), 0.5 * float(np.ptp(b[after]))
+        rows.append(
+            Discrepancy(
+                output=name,
+                unit=unit,
+                period_cranectl=p_a,
+                period_exudyn=p_b,
+                period_ratio=_ratio(p_a, p_b),
+                amplitude_cranectl=amp_a,
+                amplitude_exudyn=amp_b,
+                amplitude_ratio=_ratio(amp_a, amp_b),
+                max_diff_slew=float(np.max(np.abs(a[during] - b[during]))),
+                wall_cranectl=cranectl.wall_s,
+                wall_exudyn=exudyn.wall_s,
+            )
+        )
+    load_a = np.asarray(cranectl.outputs["load"])
+    load_b = _on_grid(t, t_e, np.asarray(exudyn.outputs["load"]))
+    nan = float("nan")
+    rows.append(
+        Discrepancy(
+            output="load_path",
+            unit="m",
+            period_cranectl=nan,
+            period_exudyn=nan,
+            period_ratio=nan,
+            amplitude_cranectl=nan,
+            amplitude_exudyn=nan,
+            amplitude_ratio=nan,
+            max_diff_slew=float(np.max(np.linalg.norm(load_a[during] - load_b[during], axis=1))),
+            wall_cranectl=cranectl.wall_s,
+            wall_exudyn=exudyn.wall_s,
+        )
+    )
+    return tuple(rows)
+
+
+def run_verification(
+    problem: Problem,
+    drives: DriveSet,
+    t_end: float,
+    *,
+    cranectl_options: SimulationOptions | None = None,
+    exudyn_options: ExudynOptions | None = None,
+) -> Verification:
+    """Run cranectl (CVODES by default) and the Exudyn model on the same drives and compare them.
+
+    Parameters
+    ----------
+    problem : Problem
+    drives : DriveSet
+        The slewing drive (absolute phi_w, rad); hoist and luff held.
+    t_end : float
+        End of the simulated time, s (>= the slew end T).
+    cranectl_options, exudyn_options : optional
+        Integrator settings of each model; cranectl's default is CVODES with the problem's tolerances.
+
+    Returns
+    -------
+    Verification
+    """
+    if not (math.isfinite(t_end) and t_end >= drives.end):
+        raise ValueError(f"t_end must be at least the slew end T = {drives.end:g} s, got {t_end!r}")
+    crane = build_crane(problem)
+    s = problem.simulation
+    c_opts = cranectl_options or SimulationOptions(method="cvodes", rtol=s.rtol, atol=s.atol, output_step=s.output_step)
+    e_opts = exudyn_options or ExudynOptions(output_step=c_opts.output_step)
+    c_res = simulate(crane.model, crane.static, drives, t_end, c_opts)
+    if not c_res.success:
+        raise RuntimeError(f"cranectl simulation failed ({c_res.status}): {c_res.message}")
+    e_res = simulate_exudyn(problem, drives, crane.static.l0, crane.static.l_u0, t_end, e_opts).result
+    return Verification(cranectl=c_res, exudyn=e_res, rows=compare_results(c_res, e_res))
+
+
+_COLUMNS = (
+    "output",
+    "unit",
+    "period_cranectl",
+    "period_exudyn",
+    "period_ratio",
+    "amplitude_cranectl",
+    "amplitude_exudyn",
+    "amplitude_ratio",
+    "max_diff_slew",
+    "wall_cranectl",
+    "wall_exudyn",
+)
+
+
+def _fmt(x: float | str) -> str:
+    if isinstance(x, str):
+        return x
+    return "n/a" if not math.isfinite(x) else f"{x:.6g}"
+
+
+def table_markdown(rows: tuple[Discrepancy, ...], t_slew: float) -> str:
+    """The table as Markdown (periods in s, ratios Exudyn / cranectl)."""
+    head = (
+        "| output | period cranectl (s) | period Exudyn (s) | ratio | amplitude after T cranectl | "
+        f"amplitude after T Exudyn | ratio | max diff 0-{t_slew:g} s | unit |"
+    )
+    lines = [head, "|" + "---|" * 9]
+    for r in rows:
+        cells = (
+            r.output,
+            r.period_cranectl,
+            r.period_exudyn,
+            r.period_ratio,
+            r.amplitude_cranectl,
+            r.amplitude_exudyn,
+            r.amplitude_ratio,
+            r.max_diff_slew,
+            r.unit,
+        )
+        lines.append("| " + " | ".join(_fmt(c) for c in cells) + " |")
+    if rows:
+        lines.append("")
+        lines.append(
+            f"Wall time of the integration: cranectl {rows[0].wall_cranectl:.2f} s, Exudyn {rows[0].wall_exudyn:.2f} s."
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_verification(verification: Verification, out_dir: Path, *, dpi: int = 120) -> list[Path]:
+    """Write discrepancies.csv, discrepancies.md and the side-by-side figures fig09-fig15 into `out_dir`.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(_COLUMNS)
+    for r in verification.rows:
+        writer.writerow([_fmt(getattr(r, c)) for c in _COLUMNS])
+    paths = [out_dir / "discrepancies.csv", out_dir / "discrepancies.md"]
+    atomic_write_bytes(paths[0], buffer.getvalue().encode())
+    md = table_markdown(verification.rows, float(verification.cranectl.slew_end))
+    atomic_write_bytes(paths[1], md.encode())
+    results = {"cranectl": verification.cranectl, "Exudyn": verification.exudyn}
+    for stem in VERIFY_FIGURES:
+        fig = figure(stem, results)
+        png = io.BytesIO()
+        fig.savefig(png, format="png", dpi=dpi)
+        path = out_dir / f"{stem}.png"
+        atomic_write_bytes(path, png.getvalue())
+        paths.append(path)
+    return paths

@@ -1,0 +1,130 @@
+"""cranectl against the independent Exudyn model (issue 5), and the discrepancy table against known signals.
+
+The Exudyn tests skip where exudyn is not installed. They run the reference case over 40 s (15 s slewing, 25 s of
+residual motion, about three sway periods) to stay fast; the 120 s table is in docs/verification.md.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cranectl.crane import Crane, manoeuvre_drives
+from cranectl.problem import Problem
+from cranectl.trajectory import AIR, SimulationResult
+from cranectl.verify.compare import COMPARED, Verification, compare_results, run_verification, write_verification
+
+T_END = 40.0
+
+
+@pytest.fixture(scope="module")
+def verification(reference_problem: Problem) -> Verification:
+    pytest.importorskip("exudyn")
+    return run_verification(reference_problem, manoeuvre_drives(reference_problem), T_END)
+
+
+def test_exudyn_static_state_balances_the_load(reference_problem: Problem, reference_crane: Crane) -> None:
+    pytest.importorskip("exudyn")
+    from cranectl.verify.exudyn_model import simulate_exudyn
+
+    static = reference_crane.static
+    run = simulate_exudyn(reference_problem, manoeuvre_drives(reference_problem), static.l0, static.l_u0, 0.1)
+    weight = reference_problem.load.mass * reference_problem.environment.gravity
+    # The massless rope holds the load at rest: its force is the load's weight (theory).
+    assert run.static_rope_force == pytest.approx(weight, rel=1e-6)
+    # The same l0 must give the same cylinder force in both models' equilibria (different statics solvers).
+    assert run.static_cylinder_force == pytest.approx(static.cylinder_force, rel=1e-3)
+    load = run.result.outputs["load"][0]
+    tip = run.result.outputs["tip"][0]
+    assert np.hypot(*(load - tip)[:2]) < 1e-6  # hanging plumb below the tip
+    assert load[2] == pytest.approx(reference_problem.initial.load_height, abs=5e-3)
+
+
+@pytest.mark.parametrize("output", ["eta", "load_sway", "chassis_z", "chassis_y", "chassis_rx"])
+def test_periods_agree(verification: Verification, output: str) -> None:
+    row = verification.row(output)
+    assert math.isfinite(row.period_ratio), row
+    assert abs(row.period_ratio - 1.0) < 0.005, row
+
+
+def test_sway_period_is_the_pendulum_period(verification: Verification, reference_problem: Problem) -> None:
+    # Theory: a mathematical pendulum of the static rope length G-L
+    e = verification.exudyn
+    length = float(np.linalg.norm(e.outputs["load"][0] - e.outputs["tip"][0]))
+    period = 2.0 * math.pi * math.sqrt(length / reference_problem.environment.gravity)
+    assert verification.row("load_sway").period_exudyn == pytest.approx(period, rel=0.02)
+
+
+def test_load_path_during_slewing_within_2_cm(verification: Verification) -> None:
+    assert verification.row("load_path").max_diff_slew < 0.02
+
+
+def test_residual_sway_amplitudes_within_5_percent(verification: Verification) -> None:
+    row = verification.row("load_sway")
+    assert row.amplitude_cranectl > 0.1  # a real residual sway is compared, not noise
+    assert abs(row.amplitude_ratio - 1.0) < 0.05, row
+
+
+def test_eta_within_2_percent(verification: Verification) -> None:
+    assert verification.row("eta").max_diff_slew < 0.02
+    assert abs(verification.row("eta").amplitude_ratio - 1.0) < 0.05
+
+
+def test_writes_table_and_figures(verification: Verification, tmp_path: Path) -> None:
+    paths = write_verification(verification, tmp_path, dpi=40)
+    names = {p.name for p in paths}
+    assert {"discrepancies.csv", "discrepancies.md", "fig09_eta.png", "fig15_chassis_rx.png"} <= names
+    with (tmp_path / "discrepancies.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [r["output"] for r in rows] == [*COMPARED, "load_path"]
+    assert float(rows[0]["wall_exudyn"]) > 0.0
+
+
+# --------------------------------------------------------------------------------------------
+# The table itself, on signals with known periods and amplitudes (no Exudyn needed)
+# --------------------------------------------------------------------------------------------
+
+
+def _synthetic(period: float, amplitude: float, dt: float = 0.01, t_end: float = 60.0) -> SimulationResult:
+    t = np.arange(0.0, t_end + dt / 2, dt)
+    s = amplitude * np.sin(2.0 * math.pi * t / period)
+    n = t.size
+    tip = np.zeros((n, 3))
+    load = np.column_stack([s, 0.5 * s, np.zeros(n)])
+    return SimulationResult(
+        t=t,
+        states=np.zeros((n, 0)),
+        inputs=np.zeros((n, 6)),
+        outputs={
+            "load": load,
+            "tip": tip,
+            "eta": 1.0 + 0.01 * s,
+            "eta_s": 1.0 + 0.02 * s,
+            "chassis_position": np.column_stack([np.zeros(n), 1e-3 * s, 1.3 + 1e-4 * s]),
+            "chassis_angles": np.column_stack([1e-3 * s, np.zeros(n), np.zeros(n)]),
+        },
+        coordinate_names=(),
+        modes=np.full(n, AIR),
+        events=(),
+        slew_end=10.0,
+        method="synthetic",
+        success=True,
+        status="ok",
+        wall_s=1.0,
+    )
+
+
+def test_table_recovers_known_period_and_amplitude_ratios() -> None:
+    a, b = _synthetic(7.0, 1.0), _synthetic(7.07, 1.1)
+    rows = {r.output: r for r in compare_results(a, b)}
+    for name in COMPARED:
+        assert rows[name].period_ratio == pytest.approx(1.01, rel=1e-3), name
+        assert rows[name].amplitude_ratio == pytest.approx(1.1, rel=2e-3), name
+    # load path during [0, 10 s]: |(1.1 sin w2 t - sin w1 t)| * sqrt(1.25), evaluated independently
+    t = a.t[a.t <= 10.0]
+    diff = np.abs(1.1 * np.sin(2 * math.pi * t / 7.07) - np.sin(2 * math.pi * t / 7.0)) * math.sqrt(1.25)
+    assert rows["load_path"].max_diff_slew == pytest.approx(diff.max(), rel=1e-9)
