@@ -71,6 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     _add_simulate(commands)
+    _add_verify(commands)
     return parser
 
 
@@ -266,6 +267,62 @@ def _run_simulate(args: argparse.Namespace) -> int:
         write_json(tmp / "metrics.json", record)
         plot_figures({Path(profile).stem if args.profile else profile: result}, tmp)
     print(_summary(problem, profile, result, metrics, out))
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# verify
+# --------------------------------------------------------------------------------------------
+
+
+def _add_verify(commands: Any) -> None:
+    p = commands.add_parser(
+        "verify",
+        help="run cranectl and the independent Exudyn model side by side; write discrepancies and figures",
+        description="Simulate the manoeuvre of a problem file with cranectl (CVODES) and with the independent "
+        "Exudyn model (needs the extra cranectl[verify]) and write DIR/discrepancies.csv, DIR/discrepancies.md "
+        "and the side-by-side figures fig09-fig15 (PNG).",
+    )
+    p.add_argument(
+        "problem",
+        nargs="?",
+        type=Path,
+        metavar="PROBLEM",
+        help=f"problem file (TOML); default: {default_problem_path().name} of the package",
+    )
+    p.add_argument(
+        "--profile",
+        type=Path,
+        metavar="CSV",
+        help="slewing profile table with columns t (s) and phi_w (absolute angle, rad); default: the manoeuvre's",
+    )
+    p.add_argument(
+        "--out", type=Path, metavar="DIR", help="output directory, replaced as a whole; default: out/<name>-verify"
+    )
+    p.add_argument("--t-end", type=float, metavar="S", help="end of the simulated time, s; default: [manoeuvre].t_end")
+    p.set_defaults(handler=_run_verify)
+
+
+def _run_verify(args: argparse.Namespace) -> int:
+    from cranectl.verify import run_verification, table_markdown, write_verification
+    from cranectl.verify.exudyn_model import exudyn_available
+
+    if not exudyn_available():
+        raise _UserError("'cranectl verify' needs Exudyn: pip install 'cranectl[verify]'")
+    problem = load_problem(args.problem if args.problem is not None else default_problem_path())
+    drives, _ = _drives(problem, args.profile)
+    t_end = problem.manoeuvre.t_end if args.t_end is None else args.t_end
+    if not (math.isfinite(t_end) and t_end >= drives.end):
+        raise _UserError(f"--t-end must be at least the end of the slewing motion T = {drives.end:g} s, got {t_end:g}")
+    out = args.out if args.out is not None else Path("out") / f"{problem.name}-verify"
+    try:
+        verification = run_verification(problem, drives, t_end)
+    except RuntimeError as exc:  # a solver of either model failed
+        raise _FailedRun(f"{exc}; no files written to {out}") from exc
+    with atomic_output_dir(out) as tmp:
+        write_verification(verification, tmp)
+    print(table_markdown(verification.rows, float(drives.end)), end="")
+    print(f"wrote {out}/: discrepancies.csv, discrepancies.md, fig09..fig15 PNG")
     return 0
 
 
