@@ -410,11 +410,23 @@ class BSplineDrive:
             out[tt > k[-1], n - 1] = 1.0
         if derivative > degree or not np.any(inside):
             return out
-        # d/dt sum c_i B_{i,p} = sum c'_i B_{i,p-1} on knots[1:-1], c'_i = p (c_{i+1} - c_i) / dk,
-        # so the r-th derivative is a lower-degree basis times a chain of difference matrices.
-        chain = np.eye(n)
-        kk, p = k, degree
-        for _ in range(derivative):
+        chain, kk, p = BSplineDrive.derivative_matrix(k, degree, derivative)
+        out[inside] = _cox_de_boor(kk, p, tt[inside]) @ chain
+        return out
+
+    @staticmethod
+    def derivative_matrix(knots: ArrayLike, degree: int, order: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """Coefficients of the `order`-th derivative as a matrix times the coefficients.
+
+        Returns (M, knots_r, degree_r): the derivative is the B-spline of degree `degree_r` on `knots_r`
+        with coefficients M @ coefficients. By the convex-hull property, bounds on M @ c bound the
+        derivative over the whole knot span.
+        """
+        # d/dt sum c_i B_{i,p} = sum c'_i B_{i,p-1} on knots[1:-1], c'_i = p (c_{i+1} - c_i) / dk
+        kk = np.asarray(knots, dtype=float).ravel()
+        p = degree
+        chain = np.eye(kk.size - p - 1)
+        for _ in range(order):
             nn = kk.size - p - 1
             span = kk[p + 1 : p + nn] - kk[1:nn]
             with np.errstate(divide="ignore"):
@@ -425,8 +437,7 @@ class BSplineDrive:
             diff[idx, idx + 1] = scale
             chain = diff @ chain
             kk, p = kk[1:-1], p - 1
-        out[inside] = _cox_de_boor(kk, p, tt[inside]) @ chain
-        return out
+        return chain, kk, p
 
     def design_matrix(self, t: ArrayLike, derivative: int = 0) -> np.ndarray:
         """`basis` with this drive's knots and degree."""

@@ -35,6 +35,7 @@ __all__ = [
     "Load",
     "Manoeuvre",
     "ModelOptions",
+    "OptimizationOptions",
     "Problem",
     "ProblemError",
     "Rope",
@@ -433,6 +434,42 @@ class SimulationOptions:
     output_step: float = 0.01
 
 
+OPTIMIZATION_MODELS = ("full", "reduced")
+
+
+@dataclass(frozen=True)
+class OptimizationOptions:
+    """Options of the drive-profile optimisation (table ``[optimization]``, optional).
+
+    Attributes
+    ----------
+    n_coefficients : int
+        B-spline coefficients of phi_w(t) on [0, T] (three at each end are fixed by the boundary conditions).
+    spline_degree : int
+        Degree of the B-spline (>= 3, so that speed and acceleration are continuous).
+    intervals : int
+        Collocation intervals on [0, T].
+    collocation_degree : int
+        Radau collocation points per interval.
+    model : str
+        ``"full"`` (the problem's own model) or ``"reduced"`` (rigid jib: no modes) inside the NLP; the
+        verification always uses the full model.
+    jerk_weight : float
+        Weight of the jerk regulariser, the integral of the squared third derivative of phi_w over [0, T],
+        J s^5/rad^2 (the objective is an energy in J).
+    max_iter : int
+        Ipopt iteration limit.
+    """
+
+    n_coefficients: int = 14
+    spline_degree: int = 5
+    intervals: int = 100
+    collocation_degree: int = 3
+    model: str = "full"
+    jerk_weight: float = 1e-3
+    max_iter: int = 200
+
+
 @dataclass(frozen=True)
 class Problem:
     """A complete, validated problem.
@@ -464,6 +501,7 @@ class Problem:
     limits: Limits
     model: ModelOptions
     simulation: SimulationOptions
+    optimization: OptimizationOptions = field(default_factory=OptimizationOptions)
     source: Path | None = field(default=None, compare=False)
 
 
@@ -517,9 +555,18 @@ _SCHEMA: dict[str, tuple[str, ...]] = {
     "limits": ("max_speed", "max_acceleration", "max_jerk"),
     "model": ("modes_y", "modes_z", "fem_elements"),
     "simulation": ("method", "step", "rtol", "atol", "output_step"),
+    "optimization": (
+        "n_coefficients",
+        "spline_degree",
+        "intervals",
+        "collocation_degree",
+        "model",
+        "jerk_weight",
+        "max_iter",
+    ),
 }
 _SECTION_KEYS: tuple[str, ...] = ("x_start", "x_end", "mass_per_length", "I_y", "I_z")
-_OPTIONAL_TABLES = frozenset({"simulation"})
+_OPTIONAL_TABLES = frozenset({"simulation", "optimization"})
 # Angle fields per table: with_values accepts the bare field name as radians.
 _ANGLES: dict[str, tuple[str, ...]] = {
     "initial": ("luffing_angle", "slewing_angle"),
@@ -1001,6 +1048,28 @@ def _simulation(t: _Table) -> SimulationOptions:
     )
 
 
+def _optimization(t: _Table) -> OptimizationOptions:
+    d = OptimizationOptions()
+    degree = _integer(t, "spline_degree", default=d.spline_degree, ge=3)
+    if degree > 9:
+        raise t.error("spline_degree", f"must be <= 9 (got {degree})")
+    n_coef = _integer(t, "n_coefficients", default=d.n_coefficients, ge=degree + 2)
+    if n_coef < 7:
+        raise t.error("n_coefficients", f"must be >= 7: six are fixed by the end conditions (got {n_coef})")
+    colloc = _integer(t, "collocation_degree", default=d.collocation_degree, ge=1)
+    if colloc > 9:
+        raise t.error("collocation_degree", f"must be <= 9 (got {colloc})")
+    return OptimizationOptions(
+        n_coefficients=n_coef,
+        spline_degree=degree,
+        intervals=_integer(t, "intervals", default=d.intervals, ge=4),
+        collocation_degree=colloc,
+        model=_string(t, "model", default=d.model, choices=OPTIMIZATION_MODELS),
+        jerk_weight=_number(t, "jerk_weight", "J s^5/rad^2", default=d.jerk_weight, ge=0.0),
+        max_iter=_integer(t, "max_iter", default=d.max_iter, ge=1),
+    )
+
+
 def _check_cylinder_pivots(p: Problem, source: str) -> None:
     """A and B must be apart at the initial luffing angle (B taken into the upper frame)."""
     c, s = math.cos(p.initial.luffing_angle), math.sin(p.initial.luffing_angle)
@@ -1096,6 +1165,7 @@ def problem_from_dict(
         limits=_limits(table("limits")),
         model=_model(table("model")),
         simulation=_simulation(table("simulation")),
+        optimization=_optimization(table("optimization")),
     )
     _check_cylinder_pivots(problem, source)
     _check_tip_above_load(problem, source)
@@ -1256,6 +1326,15 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
             "rtol": p.simulation.rtol,
             "atol": p.simulation.atol,
             "output_step": p.simulation.output_step,
+        },
+        "optimization": {
+            "n_coefficients": p.optimization.n_coefficients,
+            "spline_degree": p.optimization.spline_degree,
+            "intervals": p.optimization.intervals,
+            "collocation_degree": p.optimization.collocation_degree,
+            "model": p.optimization.model,
+            "jerk_weight": p.optimization.jerk_weight,
+            "max_iter": p.optimization.max_iter,
         },
     }
 
