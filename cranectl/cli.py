@@ -20,11 +20,13 @@ from typing import Any, TextIO
 import numpy as np
 
 from cranectl import __version__
+from cranectl.baselines import baseline_drives
 from cranectl.crane import build_crane, manoeuvre_drives
-from cranectl.drives import InfeasibleProfileError, ProfileError, read_profile_csv
+from cranectl.drives import InfeasibleProfileError, ProfileError, read_profile_csv, write_profile_csv
 from cranectl.metrics import compute_metrics
+from cranectl.optimize import IpoptOptions, OptimizationError, optimize_slew
 from cranectl.plotting import plot_figures
-from cranectl.problem import Problem, ProblemError, default_problem_path, load_problem
+from cranectl.problem import OPTIMIZATION_MODELS, Problem, ProblemError, default_problem_path, load_problem
 from cranectl.results import atomic_output_dir, write_json, write_trajectory_csv
 from cranectl.simulate import METHODS, DriveSet, SimulationOptions, simulate
 from cranectl.statics import StaticsError
@@ -71,6 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     _add_simulate(commands)
+    _add_optimize(commands)
     _add_verify(commands)
     return parser
 
@@ -267,6 +270,92 @@ def _run_simulate(args: argparse.Namespace) -> int:
         write_json(tmp / "metrics.json", record)
         plot_figures({Path(profile).stem if args.profile else profile: result}, tmp)
     print(_summary(problem, profile, result, metrics, out))
+    return 0
+
+
+# --------------------------------------------------------------------------------------------
+# optimize
+# --------------------------------------------------------------------------------------------
+
+
+def _add_optimize(commands: Any) -> None:
+    p = commands.add_parser(
+        "optimize",
+        help="optimise the slewing drive profile for minimal residual sway; verify it by simulation",
+        description="Optimise the spline drive function phi_w(t) of a problem's slewing manoeuvre (direct "
+        "collocation, Ipopt), verify it with the full model (CVODES) over the whole simulated time, simulate "
+        "the baselines (cycloidal, trapezoid, ZV, ZVD) and write DIR/profile.csv, DIR/spline.json, "
+        "DIR/metrics.json and the figures with the baselines overlaid.",
+    )
+    p.add_argument(
+        "problem",
+        nargs="?",
+        type=Path,
+        metavar="PROBLEM",
+        help=f"problem file (TOML); default: {default_problem_path().name} of the package",
+    )
+    p.add_argument("--out", type=Path, metavar="DIR", help="output directory; default: out/<name>-optimized")
+    p.add_argument(
+        "--model",
+        choices=OPTIMIZATION_MODELS,
+        help="model inside the NLP: full or reduced (rigid jib); default: [optimization].model",
+    )
+    p.add_argument("--verbose", action="store_true", help="show Ipopt's progress")
+    p.set_defaults(handler=_run_optimize)
+
+
+def _run_optimize(args: argparse.Namespace) -> int:
+    problem = load_problem(args.problem if args.problem is not None else default_problem_path())
+    out = args.out if args.out is not None else Path("out") / f"{problem.name}-optimized"
+    crane = build_crane(problem)
+    ipopt = IpoptOptions(max_iter=problem.optimization.max_iter, verbose=args.verbose)
+    print(f"optimising {problem.name}: NLP with the {args.model or problem.optimization.model} model ...")
+    try:
+        result = optimize_slew(problem, model_choice=args.model, ipopt=ipopt, crane=crane)
+    except OptimizationError as exc:
+        raise _FailedRun(f"optimisation failed: {exc}; no profile written to {out}") from exc
+    if not result.success or result.verified is None or result.metrics is None:
+        raise _FailedRun(f"optimisation failed ({result.status}); no profile written to {out}")
+    options = _options(problem, "cvodes")
+    runs = {"optimised": result.verified}
+    baselines = {}
+    for name, drive in baseline_drives(problem, crane).items():
+        print(f"simulating the {name} baseline ...")
+        run = simulate(crane.model, crane.static, manoeuvre_drives(problem, drive), problem.manoeuvre.t_end, options)
+        if not run.success:
+            raise _FailedRun(f"the {name} baseline failed ({run.status}): {run.message}; no files written")
+        runs[name] = run
+        baselines[name] = compute_metrics(run).to_dict()
+    nlp = result.nlp
+    record = {
+        "problem": problem.name,
+        "problem_file": problem.source,
+        "nlp_model": result.nlp_model,
+        "ipopt_status": nlp.status,
+        "iterations": nlp.iterations,
+        "build_s": result.build_s,
+        "solve_s": nlp.solve_s,
+        "objective_J": nlp.objective,
+        "predicted_residual_energy_J": nlp.residual_energy,
+        "predicted_residual_sway_m": nlp.predicted_sway_m,
+        "verified": {**result.metrics.to_dict(), "method": result.verified.method, "wall_s": result.verified.wall_s},
+        "baselines": baselines,
+    }
+    drive = nlp.drive
+    spline = {"degree": drive.degree, "knots": list(drive.knots), "coefficients": list(drive.coefficients)}
+    with atomic_output_dir(out) as tmp:
+        n_rows = round(problem.manoeuvre.duration / 0.01) + 1
+        write_profile_csv(tmp / "profile.csv", drive, np.linspace(0.0, problem.manoeuvre.duration, n_rows))
+        write_json(tmp / "spline.json", spline)
+        write_json(tmp / "metrics.json", record)
+        plot_figures(runs, tmp)
+    sway = result.metrics.residual_sway_m
+    print(
+        f"Ipopt: {nlp.status} in {nlp.iterations} iterations ({nlp.solve_s:.1f} s; build {result.build_s:.1f} s)\n"
+        f"residual sway: optimised {1000 * sway:.2f} mm (NLP predicted {1000 * nlp.predicted_sway_m:.2f} mm); "
+        + ", ".join(f"{k} {1000 * v['residual_sway_m']:.0f} mm" for k, v in baselines.items())
+        + f"\nwrote {out}/: profile.csv, spline.json, metrics.json, figures"
+    )
     return 0
 
 

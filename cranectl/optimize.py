@@ -359,18 +359,17 @@ def optimize_slew(
     verify : bool
         Simulate the optimum with the full model (required for success).
     """
-    opt = problem.optimization
+    opt, man, lim = problem.optimization, problem.manoeuvre, problem.limits
+    _check_request(man.slew_angle, man.duration, lim.max_speed, lim.max_acceleration)  # before any build
     choice = model_choice or opt.model
     nlp_crane = build_crane(nlp_problem(problem, choice))
     full = crane if crane is not None else (nlp_crane if choice == "full" else build_crane(problem))
     spline = SplineSpec(opt.n_coefficients, opt.spline_degree)
     colloc = CollocationOptions(intervals=opt.intervals, degree=opt.collocation_degree)
     ipopt = ipopt or IpoptOptions(max_iter=opt.max_iter)
-    lim = problem.limits
     fresh = (nlp_crane.model.structure, spline, colloc, opt.jerk_weight, lim.max_jerk is not None, ipopt)
     built_before = fresh in _OPTIMIZERS
     solver = slew_optimizer(nlp_crane.model, spline, colloc, opt.jerk_weight, lim.max_jerk is not None, ipopt)
-    man = problem.manoeuvre
     sol = solver.solve(
         nlp_crane.static, man.slew_angle, man.duration, lim.max_speed, lim.max_acceleration, lim.max_jerk, guess
     )

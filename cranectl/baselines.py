@@ -1,0 +1,35 @@
+"""The baseline slewing profiles an optimised one is compared with: cycloidal, trapezoidal velocity, and the
+trapezoid shaped by ZV and ZVD input shapers tuned to the pendulum frequency sqrt(g / l_GL) / (2 pi)."""
+
+from __future__ import annotations
+
+import math
+
+from cranectl.crane import Crane
+from cranectl.drives import Cycloidal, Drive, Trapezoid
+from cranectl.problem import Problem
+from cranectl.shaping import shaped_trapezoid, zv, zvd
+
+__all__ = ["BASELINES", "baseline_drives", "pendulum_frequency_hz"]
+
+BASELINES = ("cycloidal", "trapezoid", "zv", "zvd")
+
+
+def pendulum_frequency_hz(crane: Crane) -> float:
+    """Frequency of the load pendulum in the static state, f = sqrt(g / l_GL) / (2 pi), Hz."""
+    s, names = crane.static, crane.model.outputs.name_out()
+    rope = float(crane.model.outputs(s.x, s.u, s.p)[names.index("rope_free_length")])
+    return math.sqrt(crane.problem.environment.gravity / rope) / (2 * math.pi)
+
+
+def baseline_drives(problem: Problem, crane: Crane) -> dict[str, Drive]:
+    """The four baseline profiles of a problem's manoeuvre, all within its drive limits and inside T."""
+    man, lim, phi0 = problem.manoeuvre, problem.limits, problem.initial.slewing_angle
+    freq = pendulum_frequency_hz(crane)
+    args = (man.slew_angle, man.duration, lim.max_speed, lim.max_acceleration)
+    return {
+        "cycloidal": Cycloidal(amplitude=man.slew_angle, duration=man.duration, start=phi0),
+        "trapezoid": Trapezoid(*args, start=phi0),
+        "zv": shaped_trapezoid(*args, zv(freq), start=phi0),
+        "zvd": shaped_trapezoid(*args, zvd(freq), start=phi0),
+    }
