@@ -463,7 +463,7 @@ class OptimizationOptions:
 
     n_coefficients: int = 14
     spline_degree: int = 5
-    intervals: int = 100
+    intervals: int = 60
     collocation_degree: int = 3
     model: str = "full"
     jerk_weight: float = 1e-3
