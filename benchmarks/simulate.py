@@ -8,8 +8,12 @@ integrator build time is reported apart. The same initial-value problem is then 
 from `DriveSet.evaluate`. All ratios come from this one run; the accuracy columns give the largest
 load-position difference of each integrator from CVODES over the whole run.
 
+Both cranectl integrators run twice: as generated C (`cranectl.compiled`, the default) and in the CasADi VM.
+The compiled libraries are built in a fresh cache directory (first build: code generation + C compiler), then
+loaded again from it (cached build); the largest state difference compiled vs VM is printed per integrator.
+
 Usage: ``python benchmarks/simulate.py [--repeats N] [--quick] [--ivp-method LSODA|BDF|...]
-[--no-jacobian]``
+[--no-jacobian] [--no-vm-rk4]``
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import argparse
 import os
 import platform
 import statistics
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,6 +32,8 @@ import numpy as np
 import scipy
 from scipy.integrate import solve_ivp
 
+from cranectl import compiled
+from cranectl import simulate as simulate_module
 from cranectl.crane import Crane, build_crane, manoeuvre_drives
 from cranectl.problem import load_default_problem
 from cranectl.simulate import DriveSet, SimulationOptions, simulate
@@ -34,6 +41,8 @@ from cranectl.simulate import DriveSet, SimulationOptions, simulate
 T_END = 120.0
 RK4 = SimulationOptions(method="rk4", step=1e-3)
 CVODES = SimulationOptions(method="cvodes", rtol=1e-8, atol=1e-10)
+RK4_VM = SimulationOptions(method="rk4", step=1e-3, compiled=False)
+CVODES_VM = SimulationOptions(method="cvodes", rtol=1e-8, atol=1e-10, compiled=False)
 IVP_RTOL, IVP_ATOL = 1e-8, 1e-10
 
 
@@ -46,6 +55,8 @@ class Timing:
     build_s: float
     n_steps: int
     load: np.ndarray
+    states: np.ndarray | None = None
+    first_build_s: float = 0.0
 
     @property
     def median_s(self) -> float:
@@ -53,21 +64,32 @@ class Timing:
 
 
 def _cranectl_timing(
-    name: str, crane: Crane, drives: DriveSet, opts: SimulationOptions, n: int
+    name: str, crane: Crane, drives: DriveSet, opts: SimulationOptions, n: int, warm: bool = True
 ) -> Timing:
-    walls, build, steps, load = [], 0.0, 0, np.empty((0, 3))
-    for _ in range(n):
+    walls, builds, steps, load, states = [], [], 0, np.empty((0, 3)), np.empty((0, 0))
+    for _ in range(n + int(warm)):  # a warm-up run builds (and compiles); it is not timed
         result = simulate(crane.model, crane.static, drives, T_END, opts)
         if not result.success:
             raise RuntimeError(f"{name} failed: {result.status}: {result.message}")
         walls.append(result.wall_s)
-        build, steps, load = result.build_s, result.n_steps, np.asarray(result.outputs["load"])
-    return Timing(name, walls, build, steps, load)
+        builds.append(result.build_s)
+        steps, load, states = result.n_steps, np.asarray(result.outputs["load"]), result.states
+    k = int(warm)
+    return Timing(name, walls[k:], statistics.median(builds[k:]), steps, load, states, builds[0])
 
 
-def _ivp_timing(
-    crane: Crane, drives: DriveSet, t_eval: np.ndarray, method: str, jacobian: bool, n: int
-) -> Timing:
+def _cached_load_s(crane: Crane, jacobian: bool) -> float:
+    """Wall time to get the compiled ODE from the disk cache in a process that has not loaded it, s."""
+    simulate_module._CONTACT.clear()
+    t0 = time.perf_counter()
+    _, record = compiled.compiled_model(crane.model, jacobian=jacobian)
+    elapsed = time.perf_counter() - t0
+    if record is None or not record.cached:
+        raise RuntimeError("the compiled ODE was not found in the cache")
+    return elapsed
+
+
+def _ivp_timing(crane: Crane, drives: DriveSet, t_eval: np.ndarray, method: str, jacobian: bool, n: int) -> Timing:
     model, static = crane.model, crane.static
     p, l0 = np.asarray(static.p, float), static.l0
     t_build = time.perf_counter()
@@ -116,6 +138,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="one run each (RK4 takes ~40 s)")
     parser.add_argument("--ivp-method", default="LSODA", help="LSODA, BDF or Radau")
     parser.add_argument("--no-jacobian", action="store_true", help="solve_ivp without a Jacobian")
+    parser.add_argument("--no-vm-rk4", action="store_true", help="skip RK4 in the VM (~40 s a run)")
     args = parser.parse_args()
     repeats = 1 if args.quick else args.repeats
     if repeats < 1:
@@ -136,14 +159,42 @@ def main() -> None:
     )
     print(f"repeats: {repeats} (median)\n")
 
-    cvodes = _cranectl_timing("CVODES rtol 1e-8", crane, drives, CVODES, repeats)
-    rk4 = _cranectl_timing("RK4 h = 1e-3 s", crane, drives, RK4, repeats)
+    cache = tempfile.mkdtemp(prefix="cranectl-bench-")
+    os.environ[compiled.CACHE_ENV] = cache  # a fresh cache: the first run pays code generation + compiler
+    print(f"compiled-library cache (fresh): {cache}, cc flags {' '.join(compiled.CFLAGS)}")
+    cvodes = _cranectl_timing("CVODES rtol 1e-8 (C)", crane, drives, CVODES, repeats)
+    cvodes_load = _cached_load_s(crane, jacobian=True)
+    rk4 = _cranectl_timing("RK4 h = 1e-3 s (C)", crane, drives, RK4, repeats)
+    rk4_load = _cached_load_s(crane, jacobian=False)
+    for record in compiled.builds():
+        if not record.cached:
+            print(f"  built {record.name}: codegen {record.codegen_s:.2f} s, cc {record.compile_s:.2f} s")
+    cvodes_vm = _cranectl_timing("CVODES rtol 1e-8 (VM)", crane, drives, CVODES_VM, max(1, repeats // 2), warm=False)
+    runs = [rk4, cvodes, cvodes_vm]
+    rk4_vm = None
+    if not args.no_vm_rk4:
+        rk4_vm = _cranectl_timing("RK4 h = 1e-3 s (VM)", crane, drives, RK4_VM, 1, warm=False)
+        runs.insert(1, rk4_vm)
     t_eval = np.linspace(0.0, T_END, cvodes.load.shape[0])
     ivp = _ivp_timing(crane, drives, t_eval, args.ivp_method, not args.no_jacobian, repeats)
+    runs.append(ivp)
+
+    print(
+        f"\nfirst build (codegen + cc + load, fresh cache): CVODES {cvodes.first_build_s:.2f} s, "
+        f"RK4 {rk4.first_build_s:.2f} s; cached build loaded: CVODES ODE + Jacobian {cvodes_load:.2f} s, "
+        f"RK4 ODE {rk4_load:.2f} s (RK4 interval: {rk4.build_s:.2f} s in a warm process)"
+    )
+    for fast, slow in ((cvodes, cvodes_vm), (rk4, rk4_vm)):
+        if slow is not None and fast.states is not None and slow.states is not None:
+            print(
+                f"max |x_C - x_VM| {fast.name.split(' (')[0]}: {np.max(np.abs(fast.states - slow.states)):.2e}, "
+                f"VM / C = {slow.median_s / fast.median_s:.1f}"
+            )
+    print(f"real time / CVODES (C) = {T_END / cvodes.median_s:.0f}, real time / RK4 (C) = {T_END / rk4.median_s:.0f}\n")
 
     header = f"{'integrator':<26} {'median s':>10} {'min s':>9} {'build s':>9} {'steps/nfev':>11}"
     print(header + f" {'vs CVODES':>10} {'max |dL| m':>11}")
-    for timing in (rk4, cvodes, ivp):
+    for timing in runs:
         diff = float(np.max(np.linalg.norm(timing.load - cvodes.load, axis=1)))
         print(
             f"{timing.name:<26} {timing.median_s:10.3f} {min(timing.wall_s):9.3f} "

@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import brentq
 
+from cranectl.compiled import compile_functions, compiled_model, with_ode_jacobian
 from cranectl.contact import (
     EVENT_NAMES,
     V_STOP,
@@ -55,6 +56,8 @@ class SimulationOptions:
     output_step : spacing of the output grid, s (rounded so that it divides t_end; a multiple of h for RK4)
     chunk : length of one integration chunk, s
     max_steps : CVODES steps allowed per chunk
+    compiled : run the model as generated C (`cranectl.compiled`, built once and cached on disk); where no C
+        compiler works, a warning and the CasADi VM (same results)
     """
 
     method: str = "cvodes"
@@ -64,6 +67,7 @@ class SimulationOptions:
     output_step: float = 0.01
     chunk: float = 10.0
     max_steps: int = 100_000
+    compiled: bool = True
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -133,6 +137,9 @@ class _Stepper:
         self._cache: dict = {}
         self.n_steps = 0
         self.build_s = 0.0
+        # the pure (code-generatable) mode ODEs, for the RK4 interval; `contact` may call compiled Externals
+        self._contact_vm = _contact_cache(model, False) if opts.method == "rk4" and opts.compiled else contact
+        self.compile_s = 0.0
 
     def _ode_expr(self, mode: int, x: ca.MX, t: ca.MX, p: ca.MX) -> ca.MX:
         return self.contact.ode[mode](x, self.drives.expr(t, self.l0), p)
@@ -163,27 +170,53 @@ class _Stepper:
             fn = integ
         else:
             k_sub = round(dt / self.opts.step)
-            sample = self._rk4_function(mode, dt, k_sub)
-            acc = sample.mapaccum("rk4_chunk", n_samples)
-            fn = ca.Function("chunk", [x, t0, p], [acc(x, t0 + ca.DM(np.arange(n_samples) * dt).T, p)])
+            sample = self._rk4_interval(mode, dt, k_sub)
+            fn = sample.mapaccum("rk4_chunk", n_samples)
         self._cache[key] = fn
         self.build_s += time.perf_counter() - t_build
         return fn
 
+    def _rk4_interval(self, mode: int, span: float, n_sub: int) -> ca.Function:
+        """The (compiled) RK4 output interval of `_rk4_function`, one per (mode, span, n_sub)."""
+        key = ("interval", mode, span, n_sub)
+        if key not in self._cache:
+            fn = self._rk4_function(mode, span, n_sub)
+            if self.opts.compiled:
+                label = f"rk4_m{mode}_n{self.n_x}_k{n_sub}"
+                funcs, record = compile_functions(label, [fn])
+                fn = funcs[0]
+                if record is not None:
+                    self.compile_s += record.codegen_s + record.compile_s + record.load_s
+            self._cache[key] = fn
+        return self._cache[key]
+
     def _rk4_function(self, mode: int, span: float, n_sub: int) -> ca.Function:
-        """One output interval of length `span` as n_sub RK4 steps: (x, t, p) -> x(t + span)."""
-        x, t, p = ca.MX.sym("x", self.n_x), ca.MX.sym("t"), ca.MX.sym("p", self.n_p)
+        """One output interval of length `span` as n_sub RK4 steps: (x, U, p) -> x(t + span).
+
+        The drive inputs are an input, U = u(t + j h / 2) for j = 0..2 n_sub (6 x (2 n_sub + 1)), so the
+        Function (and its compiled library) does not depend on the drive.
+        """
+        x, p = ca.MX.sym("x", self.n_x), ca.MX.sym("p", self.n_p)
+        u_all = ca.MX.sym("U", 6, 2 * n_sub + 1)
         h = span / n_sub
-        step_x, step_t = ca.MX.sym("sx", self.n_x), ca.MX.sym("st")
-        k1 = self._ode_expr(mode, step_x, step_t, p)
-        k2 = self._ode_expr(mode, step_x + h / 2 * k1, step_t + h / 2, p)
-        k3 = self._ode_expr(mode, step_x + h / 2 * k2, step_t + h / 2, p)
-        k4 = self._ode_expr(mode, step_x + h * k3, step_t + h, p)
-        step = ca.Function("rk4_step", [step_x, step_t, p], [step_x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+        ode = self._contact_vm.ode[mode]
+        step_x, u0, u_half, u1 = ca.MX.sym("sx", self.n_x), ca.MX.sym("u0", 6), ca.MX.sym("uh", 6), ca.MX.sym("u1", 6)
+        k1 = ode(step_x, u0, p)
+        k2 = ode(step_x + h / 2 * k1, u_half, p)
+        k3 = ode(step_x + h / 2 * k2, u_half, p)
+        k4 = ode(step_x + h * k3, u1, p)
+        step = ca.Function("rk4_step", [step_x, u0, u_half, u1, p], [step_x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
         xk = x
         for i in range(n_sub):
-            xk = step(xk, t + i * h, p)
-        return ca.Function("rk4_interval", [x, t, p], [xk])
+            xk = step(xk, u_all[:, 2 * i], u_all[:, 2 * i + 1], u_all[:, 2 * i + 2], p)
+        return ca.Function("rk4_interval", [x, u_all, p], [xk])
+
+    def _rk4_inputs(self, t0: float, n_samples: int, dt: float) -> np.ndarray:
+        """U of `_rk4_function` for n_samples intervals from t0, side by side (6 x n_samples (2 k + 1))."""
+        k_sub = round(dt / self.opts.step)
+        h = dt / k_sub
+        times = (t0 + np.arange(n_samples) * dt)[:, None] + np.arange(2 * k_sub + 1)[None, :] * (h / 2)
+        return self.drives.evaluate(times.ravel(), self.l0).T
 
     def chunk(self, mode: int, x0: np.ndarray, t0: float, p: np.ndarray, n_samples: int, dt: float) -> np.ndarray:
         """States (2n, n_samples) at t0 + dt, ..., t0 + n_samples dt."""
@@ -192,7 +225,7 @@ class _Stepper:
             out = np.array(fn(x0=x0, p=np.concatenate([p, [t0]]))["xf"])
             self.n_steps += int(fn.stats().get("nsteps", 0))
         else:
-            out = np.array(fn(x0, t0, p))
+            out = np.array(fn(x0, self._rk4_inputs(t0, n_samples, dt), p))
             self.n_steps += n_samples * round(dt / self.opts.step)
         return out
 
@@ -302,7 +335,9 @@ def simulate(
         n_out = max(1, round(t_end / dt))
         dt = t_end / n_out
     per_chunk = max(1, min(n_out, round(opts.chunk / dt)))
-    contact = _contact_cache(model)
+    t_compile = time.perf_counter()
+    contact = _contact_cache(model, opts.compiled, jacobian=opts.method == "cvodes")
+    t_compile = time.perf_counter() - t_compile
     stepper = _Stepper(model, contact, drives, static.l0, opts)
     p = np.asarray(static.p, float)
     z_g = float(p[model.params.index("z_g")][0])
@@ -429,9 +464,19 @@ def simulate(
         status=status,
         message=message,
         wall_s=wall,
-        build_s=stepper.build_s,
+        build_s=stepper.build_s + t_compile,  # the compile time is in build_s, never in wall_s
         n_steps=stepper.n_steps,
-        meta={"t_end": t_end, "output_step": dt, "step": opts.step, "rtol": opts.rtol, "atol": opts.atol},
+        meta={
+            "t_end": t_end,
+            "output_step": dt,
+            "step": opts.step,
+            "rtol": opts.rtol,
+            "atol": opts.atol,
+            "compiled": stepper.compile_s > 0
+            if opts.method == "rk4"
+            else contact is not _contact_cache(model, False, True),
+            "compile_s": stepper.compile_s + t_compile,
+        },
     )
 
 
@@ -513,14 +558,20 @@ def _failure(err: RuntimeError, t: float) -> tuple[str, str]:
     return "solver error", f"the integrator failed after t = {t:.3f} s: {text.splitlines()[-1][:200]}"
 
 
-_CONTACT: dict[int, tuple[CraneModel, ContactFunctions]] = {}
+_CONTACT: dict[tuple[int, bool, bool], tuple[CraneModel, ContactFunctions]] = {}
 
 
-def _contact_cache(model: CraneModel) -> ContactFunctions:
-    hit = _CONTACT.get(id(model))
+def _contact_cache(model: CraneModel, compiled: bool, jacobian: bool = False) -> ContactFunctions:
+    """Contact Functions of a model, on its compiled ODE (with the exact Jacobian for CVODES) if `compiled`."""
+    key = (id(model), compiled, compiled and jacobian)
+    hit = _CONTACT.get(key)
     if hit is None or hit[0] is not model:
-        hit = (model, contact_functions(model))
-        _CONTACT[id(model)] = hit
+        if compiled:
+            fast = compiled_model(model, jacobian=jacobian)[0]
+        else:
+            fast = with_ode_jacobian(model) if jacobian else model
+        hit = (model, contact_functions(fast))
+        _CONTACT[key] = hit
     return hit[1]
 
 

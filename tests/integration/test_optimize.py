@@ -41,7 +41,9 @@ def test_optimised_profile_leaves_millimetres_of_sway(reference_problem: Problem
     baselines = {}
     for name in ("cycloidal", "zvd"):
         drive = baseline_drives(reference_problem, reference_crane)[name]
-        run = simulate(reference_crane.model, reference_crane.static, manoeuvre_drives(reference_problem, drive), man.t_end)
+        run = simulate(
+            reference_crane.model, reference_crane.static, manoeuvre_drives(reference_problem, drive), man.t_end
+        )
         baselines[name] = compute_metrics(run).residual_sway_m
     assert sway * 200 <= baselines["cycloidal"]
     assert sway < baselines["zvd"]

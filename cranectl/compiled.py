@@ -1,0 +1,249 @@
+"""Model Functions as generated C, compiled once with the system's C compiler and cached on disk.
+
+A library is keyed by the SHA-256 of its generated C text, the compiler command and CasADi's version: the text
+holds the model's structure (feet, jib modes, contact mode, RK4 step) but no parameter values, which stay the
+runtime input p, so one build serves every crane of the same structure. Libraries live in
+``$CRANECTL_CACHE_DIR``, else ``$XDG_CACHE_HOME/cranectl``, else ``~/.cache/cranectl``.
+
+Where no compiler exists or the build fails, `compile_functions` warns once per process and returns the given
+Functions unchanged, so callers run in the CasADi VM with the same results.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import casadi as ca
+
+from cranectl.model import CraneModel
+
+__all__ = [
+    "CACHE_ENV",
+    "CFLAGS",
+    "BuildRecord",
+    "CompileError",
+    "build_library",
+    "builds",
+    "cache_dir",
+    "compile_functions",
+    "compiled_model",
+    "ode_jacobian",
+    "with_ode_jacobian",
+]
+
+CACHE_ENV = "CRANECTL_CACHE_DIR"
+CC_ENV = "CC"
+# -O1: as fast as -O2 on this straight-line code (measured) at half of gcc's time on the 177k-instruction Jacobian
+CFLAGS = ("-O1", "-shared", "-fPIC")
+
+
+class CompileError(RuntimeError):
+    """Code generation, the C compiler or loading the library failed."""
+
+
+@dataclass(frozen=True)
+class BuildRecord:
+    """One library: where it is and what it cost.
+
+    Attributes
+    ----------
+    name : library name
+    path : the shared library
+    cached : True if it was loaded from the cache without compiling
+    codegen_s, compile_s, load_s : wall times of code generation, the C compiler and loading, s
+    """
+
+    name: str
+    path: Path
+    cached: bool
+    codegen_s: float
+    compile_s: float
+    load_s: float
+
+
+_BUILDS: list[BuildRecord] = []
+_WARNED: set[str] = set()
+
+
+def builds() -> tuple[BuildRecord, ...]:
+    """Libraries built or loaded in this process, oldest first."""
+    return tuple(_BUILDS)
+
+
+def cache_dir() -> Path:
+    """Directory of the compiled libraries (created if missing)."""
+    override = os.environ.get(CACHE_ENV)
+    if override:
+        path = Path(override)
+    else:
+        base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        path = Path(base) / "cranectl"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def _compiler() -> str | None:
+    return shutil.which(os.environ.get(CC_ENV, "gcc")) or shutil.which("cc")
+
+
+def build_library(name: str, functions: Sequence[ca.Function], directory: Path | None = None) -> BuildRecord:
+    """Generate C for `functions` into one shared library, or find it in the cache.
+
+    Parameters
+    ----------
+    name : str
+        Readable part of the file name.
+    functions : sequence of ca.Function
+        Code-generatable Functions (SX, or MX of code-generatable nodes); an External loaded from the library
+        finds ``jac_<f>`` etc. among them by name.
+    directory : Path, optional
+        Cache directory (default `cache_dir()`).
+
+    Raises
+    ------
+    CompileError
+    """
+    compiler = _compiler()
+    if compiler is None:
+        raise CompileError("no C compiler found (set $CC or install gcc)")
+    t0 = time.perf_counter()
+    try:
+        gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        for fn in functions:
+            gen.add(fn)
+        source = gen.dump()
+    except RuntimeError as err:
+        raise CompileError(f"code generation of {name} failed: {err}") from err
+    codegen_s = time.perf_counter() - t0
+    key = hashlib.sha256("\0".join([source, compiler, *CFLAGS, ca.__version__]).encode()).hexdigest()[:20]
+    folder = directory if directory is not None else cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    lib = folder / f"{name}-{key}.so"
+    compile_s, cached = 0.0, lib.exists()
+    if not cached:
+        t1 = time.perf_counter()
+        # a private temporary name, renamed into place: concurrent processes never load a half-written library
+        with tempfile.TemporaryDirectory(dir=folder) as tmp:
+            src, out = Path(tmp) / f"{name}.c", Path(tmp) / f"{name}.so"
+            src.write_text(source)
+            proc = subprocess.run(
+                [compiler, *CFLAGS, str(src), "-o", str(out), "-lm"], capture_output=True, text=True, check=False
+            )
+            if proc.returncode != 0:
+                raise CompileError(f"{compiler} failed on {name}: {proc.stderr.strip()[-500:]}")
+            os.replace(out, lib)
+        compile_s = time.perf_counter() - t1
+    record = BuildRecord(name, lib, cached, codegen_s, compile_s, 0.0)
+    return record
+
+
+def compile_functions(
+    name: str, functions: Sequence[ca.Function], directory: Path | None = None
+) -> tuple[list[ca.Function], BuildRecord | None]:
+    """The Functions loaded from their compiled library, or themselves (with one warning) if that fails.
+
+    Parameters
+    ----------
+    name : str
+        Library name.
+    functions : sequence of ca.Function
+        The Functions to compile; the returned list is in the same order (same names and signatures).
+    directory : Path, optional
+        Cache directory.
+
+    Returns
+    -------
+    functions : list of ca.Function
+    record : BuildRecord or None
+        None when the VM Functions were returned.
+    """
+    try:
+        record = build_library(name, functions, directory)
+        t0 = time.perf_counter()
+        loaded = [ca.external(fn.name(), str(record.path)) for fn in functions]
+        record = replace(record, load_s=time.perf_counter() - t0)
+    except (CompileError, RuntimeError, OSError) as err:
+        kind = type(err).__name__
+        if kind not in _WARNED:
+            _WARNED.add(kind)
+            warnings.warn(f"cranectl: running in the CasADi VM, compiling failed: {err}", RuntimeWarning, stacklevel=2)
+        return list(functions), None
+    _BUILDS.append(record)
+    return loaded, record
+
+
+def ode_jacobian(model: CraneModel) -> tuple[ca.Function, ca.Function]:
+    """The model's ODE and its exact Jacobian in the layout CasADi's External expects (``jac_crane_ode``).
+
+    With w'' = A^-1 F and v = w'' held fixed, d w''/dz = A^-1 d(F - A v)/dz for z = (x, u, p): one reverse-mode
+    SX Jacobian of the 16-vector F - A v (about 8 times the cost of F) and a solve with 1 + 2n + 6 + n_p columns,
+    instead of CasADi differentiating through the LDL^T solve (dA/dq is a 16 x 16 x 16 array).
+
+    Returns
+    -------
+    ode : (x, u, p) -> xdot, named ``crane_ode``
+    jac : (x, u, p, out_xdot) -> (d xdot/dx, d xdot/du, d xdot/dp), named ``jac_crane_ode``
+    """
+    n, n_u, n_p = model.coords.n, model.n_inputs, model.params.size
+    q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
+    u, p, v = ca.SX.sym("u", n_u), ca.SX.sym("p", n_p), ca.SX.sym("v", n)
+    a_sx, f_sx = model.dynamics(q, qd, u, p)
+    residual_jac = ca.jacobian(f_sx - a_sx @ v, ca.vertcat(q, qd, u, p))
+    core = ca.Function("crane_ode_jac_core", [q, qd, u, p, v], [a_sx, residual_jac])
+
+    x, um, pm = ca.MX.sym("x", 2 * n), ca.MX.sym("u", n_u), ca.MX.sym("p", n_p)
+    xdot = ca.MX.sym("out_xdot", 2 * n)
+    a_mx, jac_res = core(x[:n], x[n:], um, pm, xdot[n:])
+    lower = ca.solve(a_mx, jac_res, "ldl")
+    upper = ca.horzcat(ca.MX(n, n), ca.MX.eye(n), ca.MX(n, n_u + n_p))
+    full = ca.vertcat(upper, lower)
+    jac = ca.Function(
+        "jac_crane_ode",
+        [x, um, pm, xdot],
+        [full[:, : 2 * n], full[:, 2 * n : 2 * n + n_u], full[:, 2 * n + n_u :]],
+        ["x", "u", "p", "out_xdot"],
+        ["jac_xdot_x", "jac_xdot_u", "jac_xdot_p"],
+    )
+    ode = ca.Function("crane_ode", [x, um, pm], [model.ode(x, um, pm)], ["x", "u", "p"], ["xdot"])
+    return ode, jac
+
+
+def compiled_model(
+    model: CraneModel, jacobian: bool = False, directory: Path | None = None
+) -> tuple[CraneModel, BuildRecord | None]:
+    """A copy of `model` whose ``ode`` is compiled C (with its exact Jacobian if `jacobian`), or `model` itself.
+
+    The copy's ode is an External: it can be called and (with `jacobian`) differentiated once, but not
+    code-generated into another library.
+    """
+    ode, jac = ode_jacobian(model)
+    structure = model.structure
+    label = f"crane_ode{'_jac' if jacobian else ''}_f{structure.n_feet}_y{structure.modes_y}_z{structure.modes_z}"
+    funcs, record = compile_functions(label, [ode, jac] if jacobian else [ode], directory)
+    if record is None:
+        return (with_ode_jacobian(model) if jacobian else model), None
+    return replace(model, ode=funcs[0]), record
+
+
+def with_ode_jacobian(model: CraneModel) -> CraneModel:
+    """A copy of `model` whose VM ``ode`` is differentiated by `ode_jacobian`, like the compiled one.
+
+    CVODES then takes the same Newton iterates in the VM as with the compiled library, so both agree to
+    rounding; CasADi's own AD through the LDL^T solve gives a Jacobian equal only to rounding, which moves
+    CVODES' step sequence and the results at the level of its tolerances.
+    """
+    ode, jac = ode_jacobian(model)
+    x, u, p = ode.mx_in()
+    custom = ca.Function(
+        "crane_ode", [x, u, p], [ode(x, u, p)], ["x", "u", "p"], ["xdot"], {"custom_jacobian": jac, "jac_penalty": 0}
+    )
+    return replace(model, ode=custom)

@@ -1,0 +1,108 @@
+"""Compiled model functions: the disk cache, the VM fallback, the exact ODE Jacobian and unchanged results."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from cranectl import compiled
+from cranectl.compiled import build_library, cache_dir, compile_functions, ode_jacobian
+from cranectl.crane import Crane, manoeuvre_drives
+from cranectl.problem import Problem
+from cranectl.simulate import SimulationOptions, simulate
+
+
+def _toy() -> ca.Function:
+    x, p = ca.SX.sym("x", 3), ca.SX.sym("p")
+    return ca.Function("toy", [x, p], [ca.sin(x) * p + x[0] * x[2]], ["x", "p"], ["y"])
+
+
+def test_cache_dir_follows_the_environment(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv(compiled.CACHE_ENV, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache_dir() == tmp_path / "xdg" / "cranectl"
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "own"))
+    assert cache_dir() == tmp_path / "own"
+    assert (tmp_path / "own").is_dir()
+
+
+def test_compiled_function_equals_vm_and_is_cached(tmp_path: Path) -> None:
+    fn = _toy()
+    (ext,), first = compile_functions("toy", [fn], tmp_path)
+    assert first is not None and not first.cached and first.compile_s > 0
+    x, p = np.array([0.3, -1.2, 2.0]), 1.7
+    expected = np.sin(x) * p + x[0] * x[2]  # independent of CasADi
+    assert np.allclose(np.array(ext(x, p)).ravel(), expected, rtol=0, atol=1e-14)
+    second = build_library("toy", [fn], tmp_path)
+    assert second.cached and second.compile_s == 0 and second.path == first.path
+    # another structure is another library
+    y, q = ca.SX.sym("x", 3), ca.SX.sym("p")
+    other = ca.Function("toy", [y, q], [ca.cos(y) * q], ["x", "p"], ["y"])
+    assert build_library("toy", [other], tmp_path).path != first.path
+
+
+def test_no_compiler_falls_back_to_the_vm_with_one_warning(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(compiled, "_WARNED", set())
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setenv("PATH", str(tmp_path))
+    fn = _toy()
+    with pytest.warns(RuntimeWarning, match="CasADi VM"):
+        funcs, record = compile_functions("toy", [fn], tmp_path)
+    assert record is None and funcs[0] is fn
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        compile_functions("toy", [fn], tmp_path)  # warned once per process only
+
+
+def test_ode_jacobian_matches_casadi_ad(reference_crane: Crane) -> None:
+    model, static = reference_crane.model, reference_crane.static
+    ode, jac = ode_jacobian(model)
+    rng = np.random.default_rng(3)
+    x = static.x + 1e-3 * rng.standard_normal(static.x.size)
+    u = np.array([0.2, 0.05, 0.1, -0.02, static.l0 + 0.01, 0.003])
+    p = np.asarray(static.p, float)
+    xdot = ode(x, u, p)
+    ours = [np.array(block) for block in jac(x, u, p, xdot)]
+    xs, us, ps = ode.mx_in()
+    ad = ca.Function("ad", [xs, us, ps], [ca.jacobian(model.ode(xs, us, ps), ca.vertcat(xs, us, ps))])
+    reference = np.array(ad(x, u, p))
+    mine = np.hstack(ours)
+    scale = np.max(np.abs(reference))
+    assert np.max(np.abs(mine - reference)) < 1e-9 * scale
+
+
+def _run(crane: Crane, problem: Problem, t_end: float, method: str, compiled_: bool) -> np.ndarray:
+    result = simulate(
+        crane.model,
+        crane.static,
+        manoeuvre_drives(problem),
+        t_end,
+        SimulationOptions(method=method, compiled=compiled_),
+    )
+    assert result.success and result.meta["compiled"] is compiled_
+    return result.states
+
+
+def test_rk4_compiled_equals_vm(
+    reference_crane: Crane, reference_problem: Problem, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
+    fast = _run(reference_crane, reference_problem, 2.0, "rk4", True)
+    slow = _run(reference_crane, reference_problem, 2.0, "rk4", False)
+    assert np.max(np.abs(fast - slow)) < 1e-9
+    assert np.ptp(fast[:, 6]) > 1e-3  # the crane did slew: the comparison is not of two resting states
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", ["cvodes", "rk4"])
+def test_reference_case_compiled_equals_vm(
+    reference_crane: Crane, reference_problem: Problem, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, method: str
+) -> None:
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
+    fast = _run(reference_crane, reference_problem, 120.0, method, True)
+    slow = _run(reference_crane, reference_problem, 120.0, method, False)
+    assert np.max(np.abs(fast - slow)) < 1e-9
