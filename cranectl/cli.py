@@ -78,13 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _add_simulate(commands: Any) -> None:
-    p = commands.add_parser(
-        "simulate",
-        help="simulate a slewing manoeuvre; write trajectory.csv, metrics.json and figures",
-        description="Simulate the crane from its static state under the manoeuvre of a problem "
-        "file and write DIR/trajectory.csv, DIR/metrics.json and the paper's figures (PNG).",
-    )
+def _problem_argument(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "problem",
         nargs="?",
@@ -92,6 +86,16 @@ def _add_simulate(commands: Any) -> None:
         metavar="PROBLEM",
         help=f"problem file (TOML); default: {default_problem_path().name} of the package",
     )
+
+
+def _add_simulate(commands: Any) -> None:
+    p = commands.add_parser(
+        "simulate",
+        help="simulate a slewing manoeuvre; write trajectory.csv, metrics.json and figures",
+        description="Simulate the crane from its static state under the manoeuvre of a problem "
+        "file and write DIR/trajectory.csv, DIR/metrics.json and the paper's figures (PNG).",
+    )
+    _problem_argument(p)
     p.add_argument(
         "--profile",
         type=Path,
@@ -287,13 +291,7 @@ def _add_optimize(commands: Any) -> None:
         "the baselines (cycloidal, trapezoid, ZV, ZVD) and write DIR/profile.csv, DIR/spline.json, "
         "DIR/metrics.json and the figures with the baselines overlaid.",
     )
-    p.add_argument(
-        "problem",
-        nargs="?",
-        type=Path,
-        metavar="PROBLEM",
-        help=f"problem file (TOML); default: {default_problem_path().name} of the package",
-    )
+    _problem_argument(p)
     p.add_argument("--out", type=Path, metavar="DIR", help="output directory; default: out/<name>-optimized")
     p.add_argument(
         "--model",
@@ -372,13 +370,7 @@ def _add_verify(commands: Any) -> None:
         "Exudyn model (needs the extra cranectl[verify]) and write DIR/discrepancies.csv, DIR/discrepancies.md "
         "and the side-by-side figures fig09-fig15 (PNG).",
     )
-    p.add_argument(
-        "problem",
-        nargs="?",
-        type=Path,
-        metavar="PROBLEM",
-        help=f"problem file (TOML); default: {default_problem_path().name} of the package",
-    )
+    _problem_argument(p)
     p.add_argument(
         "--profile",
         type=Path,
