@@ -61,7 +61,6 @@ class IpoptOptions:
             "ipopt.sb": "yes",
             "ipopt.linear_solver": "mumps",
             "ipopt.mumps_pivtol": 1e-4,
-            "ipopt.mumps_pivot_order": 5,  # METIS: the default ordering made MUMPS dominate the solve
             "print_time": self.verbose,
         }
 
