@@ -5,6 +5,10 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike
+
 from cranectl.drives import Cycloidal, Drive, Hold, SampledDrive, Trapezoid, read_profile_csv
 from cranectl.modal import JibModes, Section, jib_modes
 from cranectl.model import CraneModel, build_model
@@ -61,11 +65,11 @@ class _Shifted:
     base: Drive
     offset: float
 
-    def expr(self, t):  # type: ignore[no-untyped-def]
+    def expr(self, t: ca.SX | ca.MX) -> tuple[ca.SX | ca.MX, ca.SX | ca.MX]:
         value, rate = self.base.expr(t)
         return value + self.offset, rate
 
-    def evaluate(self, t):  # type: ignore[no-untyped-def]
+    def evaluate(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         value, d1, d2 = self.base.evaluate(t)
         return value + self.offset, d1, d2
 
