@@ -9,7 +9,7 @@ vertical line.
 from __future__ import annotations
 
 import io
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -223,15 +223,20 @@ def figure(name: str, results: Mapping[str, SimulationResult]) -> Figure:
 
 
 def plot_figures(
-    results: Mapping[str, SimulationResult], out_dir: Path, *, dpi: int = 120
+    results: Mapping[str, SimulationResult],
+    out_dir: Path,
+    *,
+    dpi: int = 120,
+    stems: Sequence[str] | None = None,
 ) -> list[Path]:
-    """Write the whole figure set as PNG files `<stem>.png` into `out_dir` (created if missing).
+    """Write the figure set as PNG files `<stem>.png` into `out_dir` (created if missing).
 
     Parameters
     ----------
     results : label -> result; the first is drawn emphasised
     out_dir : directory for the files
     dpi : resolution, dots per inch
+    stems : which figures (default: all of FIGURES)
 
     Returns
     -------
@@ -243,7 +248,7 @@ def plot_figures(
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
-    for stem, _ in FIGURES:
+    for stem in stems if stems is not None else [name for name, _ in FIGURES]:
         fig = figure(stem, results)
         buffer = io.BytesIO()
         fig.savefig(buffer, format="png", dpi=dpi)

@@ -19,7 +19,7 @@ import numpy as np
 
 from cranectl.crane import build_crane
 from cranectl.metrics import dominant_period
-from cranectl.plotting import figure
+from cranectl.plotting import plot_figures
 from cranectl.problem import Problem
 from cranectl.results import atomic_write_bytes
 from cranectl.simulate import DriveSet, SimulationOptions, simulate
@@ -307,11 +307,4 @@ def write_verification(verification: Verification, out_dir: Path, *, dpi: int = 
     md = table_markdown(verification.rows, float(verification.cranectl.slew_end))
     atomic_write_bytes(paths[1], md.encode())
     results = {"cranectl": verification.cranectl, "Exudyn": verification.exudyn}
-    for stem in VERIFY_FIGURES:
-        fig = figure(stem, results)
-        png = io.BytesIO()
-        fig.savefig(png, format="png", dpi=dpi)
-        path = out_dir / f"{stem}.png"
-        atomic_write_bytes(path, png.getvalue())
-        paths.append(path)
-    return paths
+    return paths + plot_figures(results, out_dir, dpi=dpi, stems=VERIFY_FIGURES)
