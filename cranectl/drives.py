@@ -148,14 +148,10 @@ class _PiecewisePolynomial:
         return value, ca.if_else(inside, deriv, 0.0 * tc)
 
 
-def _taylor_pieces(
-    spline: BSpline | CubicHermiteSpline, breaks: np.ndarray, degree: int
-) -> np.ndarray:
+def _taylor_pieces(spline: BSpline | CubicHermiteSpline, breaks: np.ndarray, degree: int) -> np.ndarray:
     """Taylor coefficients of each piece at its left break (right-sided derivatives)."""
     left = breaks[:-1]
-    return np.column_stack(
-        [np.asarray(spline(left, nu=j)) / math.factorial(j) for j in range(degree + 1)]
-    )
+    return np.column_stack([np.asarray(spline(left, nu=j)) / math.factorial(j) for j in range(degree + 1)])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -345,9 +341,7 @@ def _cox_de_boor(knots: np.ndarray, degree: int, t: np.ndarray) -> np.ndarray:
         right_den = knots[d + 1 : d + 1 + n] - knots[1 : 1 + n]
         with np.errstate(divide="ignore", invalid="ignore"):
             w_left = np.where(left_den > 0, (t[:, None] - knots[:n]) / left_den, 0.0)
-            w_right = np.where(
-                right_den > 0, (knots[d + 1 : d + 1 + n] - t[:, None]) / right_den, 0.0
-            )
+            w_right = np.where(right_den > 0, (knots[d + 1 : d + 1 + n] - t[:, None]) / right_den, 0.0)
         basis = w_left * basis[:, :n] + w_right * basis[:, 1 : n + 1]
     return basis
 
@@ -368,9 +362,7 @@ class BSplineDrive:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "knots", _as_float_tuple(self.knots, "BSplineDrive.knots"))
-        object.__setattr__(
-            self, "coefficients", _as_float_tuple(self.coefficients, "BSplineDrive.coefficients")
-        )
+        object.__setattr__(self, "coefficients", _as_float_tuple(self.coefficients, "BSplineDrive.coefficients"))
         _validate_knots(np.asarray(self.knots), self.degree)
         if len(self.knots) != len(self.coefficients) + self.degree + 1:
             raise ValueError(
@@ -476,14 +468,10 @@ class BSplineDrive:
 
 def _validate_knots(knots: np.ndarray, degree: int, require_c1: bool = True) -> None:
     if not isinstance(degree, (int, np.integer)) or degree < (2 if require_c1 else 0):
-        raise ValueError(
-            f"B-spline degree must be an integer >= {2 if require_c1 else 0} (C^1 drive), "
-            f"got {degree!r}"
-        )
+        raise ValueError(f"B-spline degree must be an integer >= {2 if require_c1 else 0} (C^1 drive), got {degree!r}")
     if knots.size < 2 * (degree + 1):
         raise ValueError(
-            f"a clamped B-spline of degree {degree} needs at least {2 * (degree + 1)} knots, "
-            f"got {knots.size}"
+            f"a clamped B-spline of degree {degree} needs at least {2 * (degree + 1)} knots, got {knots.size}"
         )
     if not np.all(np.isfinite(knots)) or np.any(np.diff(knots) < 0):
         raise ValueError(f"knots must be finite and non-decreasing, got {knots.tolist()}")
@@ -642,8 +630,7 @@ def read_profile_csv(path: str | os.PathLike[str], column: str = "phi_w") -> Sam
                 j = index[name]
                 if j >= len(row) or not row[j].strip():
                     raise ProfileError(
-                        f"{p}: line {line}, column '{name}': missing value; "
-                        "fill every cell of the needed columns"
+                        f"{p}: line {line}, column '{name}': missing value; fill every cell of the needed columns"
                     )
                 cell = row[j].strip()
                 try:
@@ -655,15 +642,12 @@ def read_profile_csv(path: str | os.PathLike[str], column: str = "phi_w") -> Sam
                     ) from None
                 if not math.isfinite(x):
                     raise ProfileError(
-                        f"{p}: line {line}, column '{name}': {cell!r} is not finite; "
-                        "replace it by a finite number"
+                        f"{p}: line {line}, column '{name}': {cell!r} is not finite; replace it by a finite number"
                     )
                 data[name].append(x)
             lines.append(line)
     if len(lines) < 2:
-        raise ProfileError(
-            f"{p}: {len(lines)} data row(s); a profile needs at least 2 rows below the header"
-        )
+        raise ProfileError(f"{p}: {len(lines)} data row(s); a profile needs at least 2 rows below the header")
     t = np.asarray(data["t"])
     bad = np.nonzero(np.diff(t) <= 0)[0]
     if bad.size:
@@ -676,9 +660,7 @@ def read_profile_csv(path: str | os.PathLike[str], column: str = "phi_w") -> Sam
     return SampledDrive(t=tuple(data["t"]), value=tuple(data[column]), rate=rate)
 
 
-def write_profile_csv(
-    path: str | os.PathLike[str], drive: Drive, t: ArrayLike, column: str = "phi_w"
-) -> None:
+def write_profile_csv(path: str | os.PathLike[str], drive: Drive, t: ArrayLike, column: str = "phi_w") -> None:
     """Write ``t`` (s) and the drive's value, rate and acceleration to a CSV file atomically.
 
     Columns: t, <column>, <column>_dot, <column>_ddot; full precision, so that
@@ -752,9 +734,7 @@ def check_limits(
     for name, mag, times, limit in checks:
         k = int(np.argmax(mag))
         if mag[k] > limit * (1.0 + _REL_TOL):
-            violations.append(
-                f"peak {name} {mag[k]:.6g} exceeds the limit {limit:.6g} at t = {times[k]:.6g} s"
-            )
+            violations.append(f"peak {name} {mag[k]:.6g} exceeds the limit {limit:.6g} at t = {times[k]:.6g} s")
     return LimitReport(
         peak_speed=float(np.max(np.abs(d1))),
         peak_acceleration=float(np.max(np.abs(d2))),

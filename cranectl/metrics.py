@@ -51,9 +51,7 @@ def _output(result: SimulationResult, name: str) -> np.ndarray:
     try:
         return np.asarray(result.outputs[name], dtype=float)
     except KeyError:
-        raise KeyError(
-            f"simulation result has no output {name!r} (has: {', '.join(sorted(result.outputs))})"
-        ) from None
+        raise KeyError(f"simulation result has no output {name!r} (has: {', '.join(sorted(result.outputs))})") from None
 
 
 def _principal_component(xy: np.ndarray) -> np.ndarray:
@@ -179,9 +177,7 @@ def dominant_period(t: np.ndarray, signal: np.ndarray, *, min_cycles: float = 2.
 
     lo = max(freqs[k] - bin_width, 0.5 / span)
     hi = freqs[k] + bin_width
-    best = minimize_scalar(
-        neg_magnitude, bounds=(lo, hi), method="bounded", options={"xatol": 1e-9 * freqs[k]}
-    )
+    best = minimize_scalar(neg_magnitude, bounds=(lo, hi), method="bounded", options={"xatol": 1e-9 * freqs[k]})
     f_peak = float(best.x) if best.success and -best.fun >= spectrum[k] else float(freqs[k])
     if f_peak * span < min_cycles:
         return float("nan")

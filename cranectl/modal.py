@@ -86,9 +86,7 @@ class Section:
         if not (math.isfinite(self.x_start) and math.isfinite(self.x_end)):
             raise ValueError(f"section bounds must be finite, got [{self.x_start}, {self.x_end}]")
         if self.x_end <= self.x_start:
-            raise ValueError(
-                f"section must have x_end > x_start, got [{self.x_start}, {self.x_end}] m"
-            )
+            raise ValueError(f"section must have x_end > x_start, got [{self.x_start}, {self.x_end}] m")
         _check_positive(self.mass_per_length, "section mass_per_length")
         _check_positive(self.I_y, "section I_y")
         _check_positive(self.I_z, "section I_z")
@@ -135,8 +133,7 @@ def _assemble(
     n = x.size - 1
     if mu.shape != (n,) or ei.shape != (n,):
         raise ValueError(
-            f"mass_per_length and EI need one value per element, shape ({n},); "
-            f"got {mu.shape} and {ei.shape}"
+            f"mass_per_length and EI need one value per element, shape ({n},); got {mu.shape} and {ei.shape}"
         )
     h = np.diff(x)
     if not np.all(np.isfinite(x)) or np.any(h <= 0.0):
@@ -363,15 +360,10 @@ def _check_sections(length: float, sections: Sequence[Section]) -> None:
                 f"section {i + 1} starts at {b.x_start} m (sections must be in ascending order)"
             )
     if abs(sections[-1].x_end - length) > tol:
-        raise ValueError(
-            f"the last section must end at the jib length L = {length} m, "
-            f"got {sections[-1].x_end} m"
-        )
+        raise ValueError(f"the last section must end at the jib length L = {length} m, got {sections[-1].x_end} m")
 
 
-def _mesh(
-    length: float, sections: Sequence[Section], n_elements: int
-) -> tuple[np.ndarray, np.ndarray]:
+def _mesh(length: float, sections: Sequence[Section], n_elements: int) -> tuple[np.ndarray, np.ndarray]:
     """Nodes with one at every section boundary; element counts by largest remainder.
 
     Returns the node positions (n+1,) and the section index of every element (n,).
@@ -393,9 +385,7 @@ def _mesh(
     return np.concatenate(nodes), np.concatenate(owner)
 
 
-def _plane_modes(
-    k: np.ndarray, m_full: np.ndarray, x_nodes: np.ndarray, n_modes: int
-) -> PlaneModes:
+def _plane_modes(k: np.ndarray, m_full: np.ndarray, x_nodes: np.ndarray, n_modes: int) -> PlaneModes:
     """Lowest modes of K phi = omega^2 M phi; ``m_full`` still holds the clamped root DOFs."""
     m = m_full[2:, 2:]
     ndof = k.shape[0]
@@ -486,9 +476,7 @@ def jib_modes(
     ndof = 2 * (x_nodes.size - 1)
     for name, count in (("modes_y", modes_y), ("modes_z", modes_z)):
         if count > ndof:
-            raise ValueError(
-                f"{name} = {count} exceeds the {ndof} DOFs of the {ndof // 2}-element mesh"
-            )
+            raise ValueError(f"{name} = {count} exceeds the {ndof} DOFs of the {ndof // 2}-element mesh")
 
     mu = np.array([sections[i].mass_per_length for i in owner])
     ei_z = youngs_modulus * np.array([sections[i].I_z for i in owner])

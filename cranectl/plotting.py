@@ -53,9 +53,7 @@ def _output(result: SimulationResult, name: str) -> np.ndarray:
         raise KeyError(f"simulation result has no output {name!r} needed for plotting") from None
 
 
-def _new_figure(
-    rows: int = 1, cols: int = 1, size: tuple[float, float] = (8.0, 4.5)
-) -> tuple[Figure, list]:
+def _new_figure(rows: int = 1, cols: int = 1, size: tuple[float, float] = (8.0, 4.5)) -> tuple[Figure, list]:
     fig = Figure(figsize=size, layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(rows, cols, squeeze=False)
@@ -214,9 +212,7 @@ def figure(name: str, results: Mapping[str, SimulationResult]) -> Figure:
     Figure
     """
     if name not in _BUILDERS:
-        raise ValueError(
-            f"unknown figure {name!r}; known: {', '.join(stem for stem, _ in FIGURES)}"
-        )
+        raise ValueError(f"unknown figure {name!r}; known: {', '.join(stem for stem, _ in FIGURES)}")
     if not results:
         raise ValueError("no results to plot")
     return _BUILDERS[name](results)

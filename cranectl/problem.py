@@ -915,8 +915,7 @@ def _sections(t: _Table, length: float) -> tuple[JibSection, ...]:
         raise ProblemError(
             t.source,
             f"{t.path}.sections[{len(sections) - 1}].x_end",
-            f"must equal jib.length = {_fmt(length)} m so that the sections cover the jib "
-            f"(got {_fmt(last)} m)",
+            f"must equal jib.length = {_fmt(length)} m so that the sections cover the jib (got {_fmt(last)} m)",
         )
     return tuple(sections)
 
@@ -1087,12 +1086,7 @@ def _check_cylinder_pivots(p: Problem, source: str) -> None:
 
 
 def _check_tip_above_load(p: Problem, source: str) -> None:
-    tip_z = (
-        p.chassis.com_height
-        + p.upper.origin[2]
-        + p.jib.hinge[2]
-        + p.jib.length * math.sin(p.initial.luffing_angle)
-    )
+    tip_z = p.chassis.com_height + p.upper.origin[2] + p.jib.hinge[2] + p.jib.length * math.sin(p.initial.luffing_angle)
     load_z = p.environment.ground_height + p.initial.load_height
     if not tip_z > load_z + _TIP_CLEARANCE:
         raise ProblemError(
@@ -1110,9 +1104,7 @@ def _check_tip_above_load(p: Problem, source: str) -> None:
 # --------------------------------------------------------------------------------------------
 
 
-def problem_from_dict(
-    data: Mapping[str, Any], source: str = "<dict>", base_dir: Path | None = None
-) -> Problem:
+def problem_from_dict(data: Mapping[str, Any], source: str = "<dict>", base_dir: Path | None = None) -> Problem:
     """Validate a parsed problem and build the frozen :class:`Problem`.
 
     Parameters
@@ -1135,9 +1127,7 @@ def problem_from_dict(
     sections = tuple(_SCHEMA)
     for name in data:
         if name not in _SCHEMA:
-            raise ProblemError(
-                source, name, f"unknown table; check the spelling (allowed: {', '.join(sections)})"
-            )
+            raise ProblemError(source, name, f"unknown table; check the spelling (allowed: {', '.join(sections)})")
 
     def table(name: str) -> _Table:
         if name not in data:
@@ -1191,9 +1181,7 @@ def load_problem(path: str | os.PathLike[str]) -> Problem:
         with given.open("rb") as f:
             data = tomllib.load(f)
     except FileNotFoundError:
-        raise ProblemError(
-            source, "", f"file not found; check the path (current directory: {Path.cwd()})"
-        ) from None
+        raise ProblemError(source, "", f"file not found; check the path (current directory: {Path.cwd()})") from None
     except OSError as exc:
         raise ProblemError(source, "", f"cannot read the file ({exc.strerror or exc})") from None
     except UnicodeDecodeError as exc:

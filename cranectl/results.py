@@ -92,9 +92,7 @@ def _column(result: SimulationResult, name: str) -> np.ndarray:
     try:
         values = np.asarray(result.outputs[output], dtype=float)
     except KeyError:
-        raise KeyError(
-            f"simulation result has no output {output!r} needed for column {name!r}"
-        ) from None
+        raise KeyError(f"simulation result has no output {output!r} needed for column {name!r}") from None
     return values.reshape(values.shape[0], -1)[:, 0 if component is None else component]
 
 

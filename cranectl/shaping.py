@@ -39,19 +39,13 @@ class Shaper:
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "amplitudes", amps)
         if not times or len(times) != len(amps):
-            raise ValueError(
-                f"Shaper needs equally many (>= 1) times and amplitudes, got {len(times)} "
-                f"and {len(amps)}"
-            )
+            raise ValueError(f"Shaper needs equally many (>= 1) times and amplitudes, got {len(times)} and {len(amps)}")
         if not all(math.isfinite(x) for x in times + amps):
             raise ValueError(f"Shaper times and amplitudes must be finite, got {times}, {amps}")
         if times[0] < 0.0 or any(b < a for a, b in itertools.pairwise(times)):
             raise ValueError(f"Shaper times must be >= 0 and non-decreasing, got {times}")
         if abs(sum(amps) - 1.0) > 1e-9:
-            raise ValueError(
-                f"Shaper amplitudes must sum to 1 (so the move keeps its amplitude), "
-                f"got {sum(amps)!r}"
-            )
+            raise ValueError(f"Shaper amplitudes must sum to 1 (so the move keeps its amplitude), got {sum(amps)!r}")
 
     @property
     def duration(self) -> float:
@@ -88,9 +82,7 @@ def zvd(frequency_hz: float, damping_ratio: float = 0.0) -> Shaper:
     )
 
 
-def residual_vibration(
-    shaper: Shaper, frequency_hz: ArrayLike, damping_ratio: float = 0.0
-) -> np.ndarray:
+def residual_vibration(shaper: Shaper, frequency_hz: ArrayLike, damping_ratio: float = 0.0) -> np.ndarray:
     """Percentage residual vibration V (1 = unshaped) of the shaper on an oscillator.
 
     V(w) = exp(-zeta w t_n) sqrt((sum A_i exp(zeta w t_i) cos(w_d t_i))^2 + (... sin ...)^2),

@@ -72,9 +72,7 @@ def _rest_forces(model: CraneModel) -> ca.Function:
 
 
 def _newton(residual: ca.Function, z0: np.ndarray, args: list, what: str) -> np.ndarray:
-    solver = ca.rootfinder(
-        "statics", "newton", residual, {"abstol": 1e-9, "max_iter": 50, "error_on_fail": False}
-    )
+    solver = ca.rootfinder("statics", "newton", residual, {"abstol": 1e-9, "max_iter": 50, "error_on_fail": False})
     z = np.array(solver(z0, *args)).ravel()
     stats = solver.stats()
     if not stats.get("success", False) or not np.all(np.isfinite(z)):

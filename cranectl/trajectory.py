@@ -83,9 +83,7 @@ class SimulationResult:
         modes = np.array(self.modes, dtype=np.int8, copy=True)
         modes.setflags(write=False)
         object.__setattr__(self, "modes", modes)
-        object.__setattr__(
-            self, "outputs", MappingProxyType({k: _frozen(v) for k, v in self.outputs.items()})
-        )
+        object.__setattr__(self, "outputs", MappingProxyType({k: _frozen(v) for k, v in self.outputs.items()}))
         object.__setattr__(self, "meta", MappingProxyType(dict(self.meta)))
 
     def coordinate(self, name: str) -> np.ndarray:
