@@ -8,7 +8,7 @@ import math
 from cranectl.crane import Crane
 from cranectl.drives import Cycloidal, Drive, Trapezoid
 from cranectl.problem import Problem
-from cranectl.shaping import shaped_trapezoid, zv, zvd
+from cranectl.shaping import Shaper, shaped_trapezoid, zv, zvd
 
 __all__ = ["BASELINES", "baseline_drives", "pendulum_frequency_hz"]
 
@@ -23,13 +23,24 @@ def pendulum_frequency_hz(crane: Crane) -> float:
 
 
 def baseline_drives(problem: Problem, crane: Crane) -> dict[str, Drive]:
-    """The four baseline profiles of a problem's manoeuvre, all within its drive limits and inside T."""
+    """The four baseline profiles of a problem's manoeuvre, all within its drive limits.
+
+    Each lasts T, except a shaped trapezoid that cannot fit inside T under the limits (the shaper adds its own
+    duration, half a sway period for ZV and a whole one for ZVD): it gets the shortest duration that fits, so
+    the comparison gives the shaper more time rather than breaking the limits. Its `end_time` tells.
+    """
     man, lim, phi0 = problem.manoeuvre, problem.limits, problem.initial.slewing_angle
     freq = pendulum_frequency_hz(crane)
     args = (man.slew_angle, man.duration, lim.max_speed, lim.max_acceleration)
+
+    def shaped(shaper: Shaper) -> Drive:
+        shortest = Trapezoid.minimum_duration(man.slew_angle, lim.max_speed, lim.max_acceleration) + shaper.duration
+        duration = max(man.duration, shortest * (1 + 1e-9))
+        return shaped_trapezoid(man.slew_angle, duration, lim.max_speed, lim.max_acceleration, shaper, start=phi0)
+
     return {
         "cycloidal": Cycloidal(amplitude=man.slew_angle, duration=man.duration, start=phi0),
         "trapezoid": Trapezoid(*args, start=phi0),
-        "zv": shaped_trapezoid(*args, zv(freq), start=phi0),
-        "zvd": shaped_trapezoid(*args, zvd(freq), start=phi0),
+        "zv": shaped(zv(freq)),
+        "zvd": shaped(zvd(freq)),
     }

@@ -323,7 +323,7 @@ def _run_optimize(args: argparse.Namespace) -> int:
         if not run.success:
             raise _FailedRun(f"the {name} baseline failed ({run.status}): {run.message}; no files written")
         runs[name] = run
-        baselines[name] = compute_metrics(run).to_dict()
+        baselines[name] = {**compute_metrics(run).to_dict(), "duration_s": run.slew_end}
     nlp = result.nlp
     record = {
         "problem": problem.name,
@@ -347,11 +347,15 @@ def _run_optimize(args: argparse.Namespace) -> int:
         write_json(tmp / "spline.json", spline)
         write_json(tmp / "metrics.json", record)
         plot_figures(runs, tmp)
-    sway = result.metrics.residual_sway_m
+    sway, t_slew = result.metrics.residual_sway_m, problem.manoeuvre.duration * (1 + 1e-6)
     print(
         f"Ipopt: {nlp.status} in {nlp.iterations} iterations ({nlp.solve_s:.1f} s; build {result.build_s:.1f} s)\n"
         f"residual sway: optimised {1000 * sway:.2f} mm (NLP predicted {1000 * nlp.predicted_sway_m:.2f} mm); "
-        + ", ".join(f"{k} {1000 * v['residual_sway_m']:.0f} mm" for k, v in baselines.items())
+        + ", ".join(
+            f"{k} {1000 * v['residual_sway_m']:.0f} mm"
+            + ("" if v["duration_s"] <= t_slew else f" (in {v['duration_s']:.2f} s)")
+            for k, v in baselines.items()
+        )
         + f"\nwrote {out}/: profile.csv, spline.json, metrics.json, figures"
     )
     return 0

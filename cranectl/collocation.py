@@ -1,17 +1,18 @@
 """Direct collocation of the crane's slewing motion with a B-spline drive function as the control.
 
 Time is normalised, t = T tau with tau in [0, 1], so the slewing time T is a parameter of the NLP and a new T,
-load or rope length re-solves the same NLP. The dynamics enter in implicit form: at every collocation point the
-accelerations a are variables with A_w(q) a = F(q, v, u), so no linear solve of A_w appears in the NLP.
+load or rope length re-solves the same NLP. The dynamics enter in implicit form, A_w(q) a = F(q, v, u) at every
+collocation point with a the derivative of the collocation polynomial of v, so no linear solve of A_w appears in
+the NLP. The states at the nodes are the variables (Radau: the last point is the next interval's start).
 
 Symbols
 -------
 N, d : collocation intervals and points per interval (Radau or Legendre)
 c (n_c) : B-spline coefficients of phi_w(tau), rad; phi_w' = B'(tau) c / T
-X_k = (q, v) : state at the start of interval k; (q_kj, v_kj, a_kj) at its collocation points
+X_k = (q, v) : state at the start of interval k; (q_kj, v_kj) at its collocation points
 C (d+1 x d), D (d+1) : derivative and end-value weights of the Lagrange basis on [0, 1]
-P = (p, T, l0, alpha_w, V_ref) : NLP parameters: model parameters, slewing time (s), cylinder command (m),
-    drum command (rad), reference energy (J)
+P = (p, T, l0, alpha_w, V_ref, s) : NLP parameters: model parameters, slewing time (s), cylinder command (m),
+    drum command (rad), reference energy (J), row scales of the dynamics residual (1/kg, 1/(kg m^2))
 """
 
 from __future__ import annotations
@@ -25,7 +26,14 @@ import numpy as np
 from cranectl.drives import BSplineDrive
 from cranectl.model import CraneModel
 
-__all__ = ["CollocationOptions", "SlewTranscription", "SplineSpec", "collocation_weights", "transcribe_slew"]
+__all__ = [
+    "CollocationOptions",
+    "PointFunctions",
+    "SlewTranscription",
+    "SplineSpec",
+    "collocation_weights",
+    "transcribe_slew",
+]
 
 SCHEMES = ("radau", "legendre")
 
@@ -80,6 +88,12 @@ class SplineSpec:
         return BSplineDrive(knots=knots, coefficients=tuple(float(c) for c in coefficients), degree=self.degree)
 
 
+def _sparse(rows: list, cols: list, vals: list, n_rows: int, n_cols: int) -> ca.DM:
+    r, c, v = (np.concatenate(a) for a in (rows, cols, vals))
+    keep = v != 0
+    return ca.DM.triplet(r[keep].tolist(), c[keep].tolist(), v[keep].tolist(), n_rows, n_cols)
+
+
 def collocation_weights(degree: int, scheme: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points tau_j (d), derivative weights C (d+1 x d) and end weights D (d+1) on [0, 1]."""
     tau = np.array([0.0, *ca.collocation_points(degree, scheme)])
@@ -98,21 +112,57 @@ def collocation_weights(degree: int, scheme: str) -> tuple[np.ndarray, np.ndarra
 
 
 @dataclass(frozen=True)
+class PointFunctions:
+    """The only nonlinear part of the NLP: the scaled dynamics residual at one collocation point.
+
+    With z = (q, v, v^tau, phi_w, phi_w^tau) (^tau: derivative in the normalised time tau = t / T) and
+    P = (p, T, alpha_w, l0, s), the residual is r = s * (A_w(q) v^tau / T - F(q, v, u)) with
+    u = (phi_w, phi_w^tau / T, alpha_w, 0, l0, 0); s (n) scales each row to acceleration units. Everything else
+    in the NLP is linear in its variables, so these three Functions (or compiled copies with the same
+    signatures) give its whole Jacobian and Hessian.
+    """
+
+    residual: ca.Function  # (z, P) -> r
+    jacobian: ca.Function  # (z, P) -> dr/dz (n x nz)
+    hessian: ca.Function  # (z, P, lam) -> d^2 (lam . r) / dz^2 (nz x nz, symmetric)
+
+    @staticmethod
+    def of(model: CraneModel) -> PointFunctions:
+        n, n_p = model.coords.n, model.params.size
+        z, par, lam = ca.SX.sym("z", 3 * n + 2), ca.SX.sym("P", n_p + 3 + n), ca.SX.sym("lam", n)
+        p, duration, alpha_w, l0, scale = par[:n_p], par[n_p], par[n_p + 1], par[n_p + 2], par[n_p + 3 :]
+        q, v, a = z[:n], z[n : 2 * n], z[2 * n : 3 * n] / duration
+        u = ca.vertcat(z[3 * n], z[3 * n + 1] / duration, alpha_w, 0, l0, 0)
+        a_w, f_w = model.dynamics(q, v, u, p)
+        r = scale * (a_w @ a - f_w)
+        hess = ca.hessian(ca.dot(lam, r), z)[0]
+        return PointFunctions(
+            residual=ca.Function("colloc_residual", [z, par], [r], ["z", "P"], ["r"]),
+            jacobian=ca.Function("colloc_jacobian", [z, par], [ca.jacobian(r, z)], ["z", "P"], ["J"]),
+            hessian=ca.Function("colloc_hessian", [z, par, lam], [hess], ["z", "P", "lam"], ["H"]),
+        )
+
+
+@dataclass(frozen=True)
 class SlewTranscription:
     """The NLP of a slewing motion and how to read its variables.
 
     Attributes
     ----------
     nlp : dict with 'x', 'p', 'f', 'g' (MX) for ca.nlpsol
+    derivatives : nlpsol options 'jac_g' and 'hess_lag': the exact Jacobian and Hessian assembled from the
+        per-point Functions (an order of magnitude cheaper than AD through the whole NLP graph)
     n_x, n_q : state and coordinate counts; n_c : spline coefficients
-    n_w : size of the decision vector; n_g : constraints, of which the first n_dyn are dynamics (= 0)
+    n_w : size of the decision vector; n_g : constraints, of which the first n_eq are equalities (= 0)
     index_c : slice of the coefficients; index_states : (N+1, 2n) indices of the interval start states
-    index_points : (N, d, 3n) indices of (q, v, a) at the collocation points
+    index_nodes : (N, d + 1, 2n) indices of the states at each interval's start and collocation points
     tau_points : (N, d) normalised times of the collocation points
     limit_rows : slices of g holding the speed, acceleration and jerk coefficient bounds
+    n_params : size of the model's p; the NLP's parameters are P = (p, T, l0, alpha_w, V_ref, s)
     """
 
     nlp: dict
+    derivatives: dict
     spline: SplineSpec
     options: CollocationOptions
     n_x: int
@@ -120,13 +170,14 @@ class SlewTranscription:
     n_c: int
     n_w: int
     n_g: int
-    n_dyn: int
+    n_eq: int
     index_c: slice
     index_states: np.ndarray
-    index_points: np.ndarray
+    index_nodes: np.ndarray
     tau_points: np.ndarray
     limit_rows: dict
     energy: ca.Function  # (x, u, p) -> E + V, J
+    n_params: int
 
 
 def transcribe_slew(
@@ -135,66 +186,94 @@ def transcribe_slew(
     options: CollocationOptions,
     jerk_weight: float,
     with_jerk_limit: bool,
+    point: PointFunctions | None = None,
 ) -> SlewTranscription:
     """Transcribe the slewing problem: minimise the mechanical energy above the target static state at T.
 
-    The objective is E(x_T) + V(x_T, u_T) - V_ref (J) plus jerk_weight * int phi_w'''^2 dt. V_ref is the
-    potential energy of the static state at the final angle, so the objective is the energy of the residual
+    The objective is E(x_T) + V(x_T, u_T) - V_ref (J) plus jerk_weight * int (d^3 phi_w / dt^3)^2 dt. V_ref is
+    the potential energy of the static state at the final angle, so the objective is the energy of the residual
     oscillation of the whole crane, measured in the inertial frame.
+
+    Parameters
+    ----------
+    point : PointFunctions, optional
+        The per-point residual and its derivatives (e.g. compiled); default `PointFunctions.of(model)`.
     """
+    point = point or PointFunctions.of(model)
     n = model.coords.n
     nx, d, big_n = 2 * n, options.degree, options.intervals
+    n_pts, nz = big_n * d, 3 * n + 2
     n_c = spline.n_coefficients
     tau_j, c_mat, d_vec = collocation_weights(d, options.scheme)
 
-    # One interval as an SX function: collocation, implicit dynamics, continuity
-    xs, xe = ca.SX.sym("xs", nx), ca.SX.sym("xe", nx)
-    pts = ca.SX.sym("pts", 3 * n, d)
-    uu = ca.SX.sym("u", model.n_inputs, d)
-    h = ca.SX.sym("h")
-    p = ca.SX.sym("p", model.params.size)
-    states = [xs] + [pts[: 2 * n, j] for j in range(d)]
-    res = []
-    for j in range(d):
-        q_j, v_j, a_j = pts[:n, j], pts[n : 2 * n, j], pts[2 * n :, j]
-        slope = sum(c_mat[r, j] * states[r] for r in range(d + 1))
-        res.append(slope - h * ca.vertcat(v_j, a_j))
-        a_w, f_w = model.dynamics(q_j, v_j, uu[:, j], p)
-        res.append(a_w @ a_j - f_w)
-    res.append(xe - sum(d_vec[r] * states[r] for r in range(d + 1)))
-    interval = ca.Function("interval", [xs, pts, xe, uu, h, p], [ca.vertcat(*res)])
-    mapped = interval.map(big_n, "serial")
-
-    # Decision vector: c, then per interval its start state and points, then the final state
+    # Decision vector: c, the interval start states X_k, the states at the collocation points inside each
+    # interval. Radau's last point is the interval's end, so there it is X_{k+1} and no continuity row is needed.
+    radau = options.scheme == "radau"
+    inner = d - 1 if radau else d
     w_c = ca.MX.sym("c", n_c)
     w_x = ca.MX.sym("X", nx, big_n + 1)
-    w_pts = ca.MX.sym("Z", 3 * n, d * big_n)
+    w_pts = ca.MX.sym("Z", nx, big_n * inner)
     w = ca.vertcat(w_c, ca.vec(w_x), ca.vec(w_pts))
     n_w = w.numel()
     idx = np.arange(n_w)
     index_c = slice(0, n_c)
     index_states = idx[n_c : n_c + nx * (big_n + 1)].reshape(big_n + 1, nx)
-    index_points = idx[n_c + nx * (big_n + 1) :].reshape(d * big_n, 3 * n).reshape(big_n, d, 3 * n)
+    inner_idx = idx[n_c + nx * (big_n + 1) :].reshape(big_n, inner, nx)
+    index_nodes = np.concatenate([index_states[:-1, None, :], inner_idx], axis=1)  # (N, d + 1, 2n) node states
+    if radau:
+        index_nodes = np.concatenate([index_nodes, index_states[1:, None, :]], axis=1)
 
     n_p = model.params.size
-    par = ca.MX.sym("P", n_p + 4)
+    par = ca.MX.sym("P", n_p + 4 + n)
     p_mx, duration, l0, alpha_w, v_ref = par[:n_p], par[n_p], par[n_p + 1], par[n_p + 2], par[n_p + 3]
+    point_par = ca.vertcat(p_mx, duration, alpha_w, l0, par[n_p + 4 :])
 
+    # Every node quantity is linear in w: node states by selection, the tau-derivative of the collocation
+    # polynomial by C, the drive and its tau-derivative by the spline basis: z_k = E_k w, y = K w
     tau_points = (np.arange(big_n)[:, None] + tau_j[None, :]) / big_n
     b0 = spline.basis(tau_points.ravel(), 0)
     b1 = spline.basis(tau_points.ravel(), 1)
-    phi_w = ca.mtimes(ca.DM(b0), w_c)
-    phi_w_dot = ca.mtimes(ca.DM(b1), w_c) / duration
-    ones = ca.DM.ones(1, big_n * d)
-    u_all = ca.vertcat(phi_w.T, phi_w_dot.T, alpha_w * ones, 0 * ones, l0 * ones, 0 * ones)
+    rows_e: list[np.ndarray] = []
+    cols_e: list[np.ndarray] = []
+    vals_e: list[np.ndarray] = []
+    rows_k: list[np.ndarray] = []
+    cols_k: list[np.ndarray] = []
+    vals_k: list[np.ndarray] = []
+    spline_cols = np.arange(n_c)
+    for k in range(big_n):
+        nodes = index_nodes[k]
+        for j in range(d):
+            pt, row = k * d + j, (k * d + j) * nz
+            rows_e += [row + np.arange(nx), np.full(n_c, row + 3 * n), np.full(n_c, row + 3 * n + 1)]
+            cols_e += [nodes[j + 1], spline_cols, spline_cols]
+            vals_e += [np.ones(nx), b0[pt], b1[pt]]
+            for r in range(d + 1):  # a^tau = N sum_r C_rj v_r ; slope of q: N sum_r C_rj q_r
+                rows_e.append(row + nx + np.arange(n))
+                cols_e.append(nodes[r][n:])
+                vals_e.append(np.full(n, big_n * c_mat[r, j]))
+                rows_k.append(pt * n + np.arange(n))
+                cols_k.append(nodes[r][:n])
+                vals_k.append(np.full(n, big_n * c_mat[r, j]))
+    selection = _sparse(rows_e, cols_e, vals_e, nz * n_pts, n_w)
+    slopes = _sparse(rows_k, cols_k, vals_k, n * n_pts, n_w)
+    v_points = np.concatenate([index_nodes[k, j + 1, n:] for k in range(big_n) for j in range(d)])
 
-    # map hands interval k the columns k d .. k d + d - 1 of the points and inputs
-    g_dyn = ca.vec(mapped(w_x[:, :-1], w_pts, w_x[:, 1:], u_all, duration / big_n, p_mx))
+    # Linear equations: kinematics q' = v at the points (slope / T - v), and continuity for Legendre
+    g_lin = [ca.mtimes(slopes, w) / duration - w[v_points]]
+    if not radau:
+        for k in range(big_n):
+            g_lin.append(w_x[:, k + 1] - sum(d_vec[r] * w[index_nodes[k, r]] for r in range(d + 1)))
+    g_lin = ca.vertcat(*g_lin)
+
+    # Nonlinear equations: the dynamics at every point
+    z_all = ca.reshape(ca.mtimes(selection, w), nz, n_pts)
+    g_dyn = ca.vec(point.residual.map(n_pts)(z_all, point_par))
 
     # Drive limits on the derivative coefficients: they bound the derivative over the whole of [0, T]
     m1, m2 = spline.derivative_coefficients(1), spline.derivative_coefficients(2)
     g_lim = [ca.mtimes(ca.DM(m1), w_c) / duration, ca.mtimes(ca.DM(m2), w_c) / duration**2]
-    rows, k = {}, g_dyn.numel()
+    n_eq = g_lin.numel() + g_dyn.numel()
+    rows, k = {}, n_eq
     for name, expr in zip(("speed", "acceleration"), g_lim, strict=True):
         rows[name] = slice(k, k + expr.numel())
         k += expr.numel()
@@ -203,7 +282,8 @@ def transcribe_slew(
         g_lim.append(ca.mtimes(ca.DM(m3), w_c) / duration**3)
         rows["jerk"] = slice(k, k + m3.shape[0])
         k += m3.shape[0]
-    g = ca.vertcat(g_dyn, *g_lim)
+    g_rest = ca.vertcat(*g_lim)
+    g = ca.vertcat(g_lin, g_dyn, g_rest)
 
     # Objective: residual energy at T (inertial frame) and the jerk regulariser
     xs_e, us_e, ps_e = ca.SX.sym("x", nx), ca.SX.sym("u", model.n_inputs), ca.SX.sym("p", n_p)
@@ -215,8 +295,24 @@ def transcribe_slew(
     jerk = ca.bilin(ca.DM(spline.jerk_gram()), w_c, w_c) / duration**5
     f = energy(w_x[:, -1], u_end, p_mx) - v_ref + jerk_weight * jerk
 
+    # Exact derivatives: the linear parts by AD, the dynamics point by point: J = diag(J_k) E, H = E^T diag(H_k) E
+    jac_blocks = ca.horzsplit(point.jacobian.map(n_pts)(z_all, point_par), nz)
+    jac_g = ca.vertcat(ca.jacobian(g_lin, w), ca.mtimes(ca.diagcat(*jac_blocks), selection), ca.jacobian(g_rest, w))
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.numel())
+    lam_dyn = ca.reshape(lam_g[g_lin.numel() : n_eq], n, n_pts)
+    hess_blocks = ca.horzsplit(point.hessian.map(n_pts)(z_all, point_par, lam_dyn), nz)
+    hess_dyn = ca.mtimes(selection.T, ca.mtimes(ca.diagcat(*hess_blocks), selection))
+    hess = ca.triu(lam_f * ca.hessian(f, w)[0] + hess_dyn)
+    derivatives = {
+        "jac_g": ca.Function("slew_jac_g", [w, par], [g, jac_g], ["x", "p"], ["g", "jac_g_x"]),
+        "hess_lag": ca.Function(
+            "slew_hess_lag", [w, par, lam_f, lam_g], [hess], ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"]
+        ),
+    }
+
     return SlewTranscription(
         nlp={"x": w, "p": par, "f": f, "g": g},
+        derivatives=derivatives,
         spline=spline,
         options=options,
         n_x=nx,
@@ -224,12 +320,12 @@ def transcribe_slew(
         n_c=n_c,
         n_w=n_w,
         n_g=g.numel(),
-        n_dyn=g_dyn.numel(),
+        n_eq=n_eq,
         index_c=index_c,
         index_states=index_states,
-        index_points=index_points,
+        index_nodes=index_nodes,
         tau_points=tau_points,
         limit_rows=rows,
         energy=energy,
+        n_params=n_p,
     )
-

@@ -112,5 +112,6 @@ def manoeuvre_drives(problem: Problem, profile: Drive | None = None) -> DriveSet
             profile = read_profile_csv(man.csv)
         else:  # pragma: no cover - the loader rejects other names
             raise ValueError(f"unknown profile {man.profile!r}")
-    slew_end = man.duration if not isinstance(profile, SampledDrive) else profile.end_time
+    # a profile that needs longer than T (a shaped baseline under tight limits) ends the slew at its own end
+    slew_end = profile.end_time if isinstance(profile, SampledDrive) else max(man.duration, profile.end_time)
     return DriveSet(slew=profile, slew_end=slew_end)

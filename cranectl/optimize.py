@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from cranectl.collocation import CollocationOptions, SlewTranscription, SplineSpec, transcribe_slew
 from cranectl.crane import Crane, build_crane, manoeuvre_drives
@@ -39,6 +40,9 @@ __all__ = [
     "optimize_slew",
     "slew_optimizer",
 ]
+
+
+_LIMIT_MARGIN = 1.0 - 1e-6
 
 
 class OptimizationError(RuntimeError):
@@ -123,7 +127,7 @@ class SlewOptimizer:
         t0 = time.perf_counter()
         self.model = model
         self.tr: SlewTranscription = transcribe_slew(model, spline, collocation, jerk_weight, with_jerk_limit)
-        self.solver = ca.nlpsol("slew", "ipopt", self.tr.nlp, ipopt.as_dict())
+        self.solver = ca.nlpsol("slew", "ipopt", self.tr.nlp, {**ipopt.as_dict(), **self.tr.derivatives})
         self.with_jerk_limit = with_jerk_limit
         self.build_s = time.perf_counter() - t0
 
@@ -156,7 +160,10 @@ class SlewOptimizer:
         tr, model = self.tr, self.model
         phi0 = float(static.u[0])
         target = _target_static(model, static, phi0 + angle)
-        par = np.concatenate([static.p, [duration, static.l0, static.u[2], target[1]]])
+        n = model.coords.n
+        a_static = np.array(model.dynamics(static.x[:n], np.zeros(n), static.u, static.p)[0])
+        scale = 1.0 / np.abs(np.diag(a_static))
+        par = np.concatenate([static.p, [duration, static.l0, static.u[2], target[1]], scale])
 
         lbx, ubx = np.full(tr.n_w, -np.inf), np.full(tr.n_w, np.inf)
         lbx[tr.index_states[0]] = ubx[tr.index_states[0]] = static.x
@@ -166,7 +173,8 @@ class SlewOptimizer:
         for name, bound in (("speed", max_speed), ("acceleration", max_acceleration), ("jerk", max_jerk)):
             if name in tr.limit_rows:
                 rows = tr.limit_rows[name]
-                lbg[rows], ubg[rows] = -bound, bound
+                # a hair inside the limit: Ipopt meets bounds only to its tolerance, the 1 ms check is exact
+                lbg[rows], ubg[rows] = -bound * _LIMIT_MARGIN, bound * _LIMIT_MARGIN
 
         args = {"p": par, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
         if isinstance(guess, NlpSolution):
@@ -196,7 +204,7 @@ class SlewOptimizer:
         )
 
     def _initial_guess(self, static: StaticState, drive: Drive, duration: float) -> np.ndarray:
-        """States along a simulated profile at the interval starts and collocation points."""
+        """States along a simulated profile at the collocation nodes (a cubic spline through a fine output)."""
         tr, model = self.tr, self.model
         n_int = tr.options.intervals
         sim = simulate(
@@ -204,7 +212,7 @@ class SlewOptimizer:
             static,
             DriveSet(slew=drive, slew_end=duration),
             duration,
-            SimulationOptions(output_step=duration / (4 * n_int), rtol=1e-6, atol=1e-8),
+            SimulationOptions(output_step=duration / (8 * n_int), rtol=1e-8, atol=1e-10),
         )
         if not sim.success:
             raise OptimizationError(f"the initial-guess simulation failed: {sim.message}")
@@ -212,19 +220,10 @@ class SlewOptimizer:
         tau_fit = np.linspace(0.0, 1.0, 200)
         basis = tr.spline.basis(tau_fit)
         w[tr.index_c] = np.linalg.lstsq(basis, drive.evaluate(tau_fit * duration)[0], rcond=None)[0]
-
-        def states_at(tau: np.ndarray) -> np.ndarray:
-            return np.column_stack([np.interp(tau * duration, sim.t, col) for col in sim.states.T])
-
-        starts = np.linspace(0.0, 1.0, n_int + 1)
-        w[tr.index_states] = states_at(starts)
-        tau = tr.tau_points.ravel()
-        x_pts = states_at(tau)
-        u_pts = DriveSet(slew=drive, slew_end=duration).evaluate(tau * duration, static.l0)
-        xdot = np.array(model.ode.map(tau.size)(x_pts.T, u_pts.T, static.p)).T
-        n = tr.n_q
-        pts = np.column_stack([x_pts, xdot[:, n:]])
-        w[tr.index_points.reshape(-1, 3 * n)] = pts
+        states = CubicSpline(sim.t, sim.states)
+        tau_nodes = np.concatenate([np.arange(n_int)[:, None] / n_int, tr.tau_points], axis=1)
+        w[tr.index_nodes.reshape(-1, tr.n_x)] = states(tau_nodes.ravel() * duration)
+        w[tr.index_states[-1]] = states(duration)
         return w
 
 

@@ -29,7 +29,6 @@ def test_an_impossible_slew_is_refused_and_writes_nothing(tmp_path: Path, capsys
     assert not out.exists()
 
 
-@pytest.mark.slow
 def test_optimised_profile_leaves_millimetres_of_sway(reference_problem: Problem, reference_crane: Crane) -> None:
     result = optimize_slew(reference_problem, crane=reference_crane)
     assert result.success, result.status
@@ -50,8 +49,11 @@ def test_optimised_profile_leaves_millimetres_of_sway(reference_problem: Problem
     assert np.isfinite(result.nlp.predicted_sway_m)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("change", [{"load__mass": 2000.0}, {"manoeuvre__duration": 12.0}])
+# The rope cannot get 6 m longer (the load hangs 2 m above the ground): it gets 6 m shorter. T = 12 s leaves
+# 0.5-1.6 m whatever the spline (measured; 13 s: 0.48 m): the drive limits leave no sway-free slew that short.
+@pytest.mark.parametrize(
+    "change", [{"load__mass": 2000.0}, {"initial__load_height": 8.0}, {"manoeuvre__duration": 14.0}], ids=str
+)
 def test_changed_cases_reach_the_same_bound(reference_problem: Problem, change: dict) -> None:
     result = optimize_slew(with_values(reference_problem, **change))
     assert result.success, result.status

@@ -1,0 +1,39 @@
+"""The slewing NLP's hand-assembled Jacobian and Hessian against CasADi's AD through the whole NLP."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from cranectl.collocation import CollocationOptions, SplineSpec, transcribe_slew
+from cranectl.crane import Crane
+
+
+def _parameters(tr, crane: Crane, duration: float) -> np.ndarray:
+    s = crane.static
+    return np.concatenate([s.p, [duration, s.l0, s.u[2], 0.0], np.linspace(1e-4, 1e-3, tr.n_q)])
+
+
+@pytest.mark.parametrize("scheme", ["radau", "legendre"])
+def test_assembled_jacobian_and_hessian_equal_automatic_differentiation(reference_crane: Crane, scheme: str) -> None:
+    tr = transcribe_slew(
+        reference_crane.model, SplineSpec(8, 4), CollocationOptions(intervals=3, degree=3, scheme=scheme), 1e-3, True
+    )
+    nlp, rng = tr.nlp, np.random.default_rng(7)
+    w0 = np.zeros(tr.n_w)
+    w0[tr.index_nodes.reshape(-1, tr.n_x)] = np.tile(reference_crane.static.x, (tr.index_nodes[..., 0].size, 1))
+    w0 += 1e-2 * rng.normal(size=tr.n_w)
+    par = _parameters(tr, reference_crane, 15.0)
+    lam_f, lam_g = 0.7, rng.normal(size=tr.n_g)
+
+    g_ad = ca.Function("g", [nlp["x"], nlp["p"]], [nlp["g"], ca.jacobian(nlp["g"], nlp["x"])])
+    lag = lam_f * nlp["f"] + ca.dot(ca.DM(lam_g), nlp["g"])
+    h_ad = ca.Function("h", [nlp["x"], nlp["p"]], [ca.triu(ca.hessian(lag, nlp["x"])[0])])
+    g_ref, jac_ref = g_ad(w0, par)
+    g_asm, jac_asm = tr.derivatives["jac_g"](w0, par)
+    hess_asm = tr.derivatives["hess_lag"](w0, par, lam_f, lam_g)
+    np.testing.assert_allclose(np.array(g_asm), np.array(g_ref), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(np.array(jac_asm), np.array(jac_ref), rtol=1e-9, atol=1e-9)
+    hess_ref = np.array(h_ad(w0, par))
+    np.testing.assert_allclose(np.array(hess_asm), hess_ref, rtol=1e-8, atol=1e-8 * np.abs(hess_ref).max())
