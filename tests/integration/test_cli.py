@@ -192,9 +192,7 @@ def test_t_end_before_the_end_of_the_slew(tmp_path: Path) -> None:
     assert not (tmp_path / "o").exists()
 
 
-def test_failed_simulation_exits_3_and_writes_nothing(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_failed_simulation_exits_3_and_writes_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     def diverging(*args: Any, **kwargs: Any) -> SimulationResult:
         model, static, drives, _t_end, options = args
         result = real_simulate(model, static, drives, 0.5, options)
@@ -208,9 +206,7 @@ def test_failed_simulation_exits_3_and_writes_nothing(
     assert_untouched(out, before)
 
 
-def test_failure_while_writing_leaves_out_untouched(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_failure_while_writing_leaves_out_untouched(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     def short(*args: Any, **kwargs: Any) -> SimulationResult:
         model, static, drives, _t_end, options = args
         return replace(real_simulate(model, static, drives, 0.5, options), slew_end=0.0)

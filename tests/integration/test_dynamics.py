@@ -125,17 +125,11 @@ def test_constant_slewing_speed_reaches_the_conical_pendulum(reference_crane: Cr
     assert tan_theta == pytest.approx(omega**2 * radius / g, rel=1e-2)
 
 
-def test_rk4_and_cvodes_agree_on_the_reference_case(
-    reference_crane: Crane, reference_problem: Problem
-) -> None:
+def test_rk4_and_cvodes_agree_on_the_reference_case(reference_crane: Crane, reference_problem: Problem) -> None:
     drives = manoeuvre_drives(reference_problem)
     t_end = reference_problem.manoeuvre.t_end
-    rk4 = simulate(
-        reference_crane.model, reference_crane.static, drives, t_end, SimulationOptions("rk4", step=1e-3)
-    )
-    bdf = simulate(
-        reference_crane.model, reference_crane.static, drives, t_end, SimulationOptions("cvodes", rtol=1e-8)
-    )
+    rk4 = simulate(reference_crane.model, reference_crane.static, drives, t_end, SimulationOptions("rk4", step=1e-3))
+    bdf = simulate(reference_crane.model, reference_crane.static, drives, t_end, SimulationOptions("cvodes", rtol=1e-8))
     assert rk4.success and bdf.success
     np.testing.assert_allclose(rk4.t, bdf.t)
     assert np.max(np.abs(rk4.outputs["load"] - bdf.outputs["load"])) < 1e-4

@@ -131,9 +131,7 @@ def test_scalar_evaluation_gives_scalars() -> None:
 # --------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize(
-    ("amp", "dur", "start", "t0"), [(math.pi / 2, 15.0, 0.0, 0.0), (-2.0, 3.0, 1.0, 2.5)]
-)
+@pytest.mark.parametrize(("amp", "dur", "start", "t0"), [(math.pi / 2, 15.0, 0.0, 0.0), (-2.0, 3.0, 1.0, 2.5)])
 def test_cycloidal_ends_and_peaks(amp: float, dur: float, start: float, t0: float) -> None:
     drive = Cycloidal(amp, dur, start, t0)
     v, d1, d2 = drive.evaluate(np.array([t0, t0 + dur]))
@@ -197,9 +195,7 @@ def test_trapezoid_degenerates_to_triangle() -> None:
     ("amp", "vmax", "amax"),
     [(math.pi / 2, 0.21, 0.1), (0.3, 0.21, 0.1), (-2.0, 0.5, 0.3)],
 )
-def test_trapezoid_minimum_duration_is_the_feasibility_boundary(
-    amp: float, vmax: float, amax: float
-) -> None:
+def test_trapezoid_minimum_duration_is_the_feasibility_boundary(amp: float, vmax: float, amax: float) -> None:
     t_min = Trapezoid.minimum_duration(amp, vmax, amax)
     drive = Trapezoid(amp, t_min, vmax, amax)
     # at the boundary either the speed limit is reached or the profile is a triangle
@@ -250,9 +246,7 @@ def test_clamped_knots_layout() -> None:
 def test_basis_against_scipy_and_finite_differences(knots: tuple[float, ...], degree: int) -> None:
     n = len(knots) - degree - 1
     c = RNG.normal(size=n)
-    t = np.concatenate(
-        [np.linspace(knots[0], knots[-1], 301), RNG.uniform(knots[0], knots[-1], 50)]
-    )
+    t = np.concatenate([np.linspace(knots[0], knots[-1], 301), RNG.uniform(knots[0], knots[-1], 50)])
     b0 = BSplineDrive.basis(knots, degree, t)
     assert b0.shape == (t.size, n)
     np.testing.assert_allclose(b0.sum(axis=1), 1.0, atol=1e-14)  # partition of unity
@@ -302,9 +296,7 @@ def test_bspline_expression_is_cheap() -> None:
         ((0.0,) * 4 + (2.0, 1.0) + (3.0,) * 4, (0.0,) * 6, 3, "non-decreasing"),
     ],
 )
-def test_bspline_rejects_bad_input(
-    knots: tuple[float, ...], coef: tuple[float, ...], degree: int, match: str
-) -> None:
+def test_bspline_rejects_bad_input(knots: tuple[float, ...], coef: tuple[float, ...], degree: int, match: str) -> None:
     with pytest.raises(ValueError, match=match):
         BSplineDrive(knots, coef, degree)
 

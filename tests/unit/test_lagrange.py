@@ -21,9 +21,7 @@ def test_simple_pendulum_with_damping_and_torque() -> None:
     th, thd, tau = ca.SX.sym("th"), ca.SX.sym("thd"), ca.SX.sym("tau")
     pos = ca.vertcat(ell * ca.sin(th), -ell * ca.cos(th))
     vel = ca.jtimes(pos, th, thd)
-    eom = equations_of_motion(
-        th, thd, 0.5 * m * ca.dot(vel, vel), m * g * pos[1], 0.5 * b * thd**2, tau, inputs=[tau]
-    )
+    eom = equations_of_motion(th, thd, 0.5 * m * ca.dot(vel, vel), m * g * pos[1], 0.5 * b * thd**2, tau, inputs=[tau])
     fa, ff = _functions(eom, [tau])
     for x, xd, t in RNG.uniform(-3, 3, size=(20, 3)):
         assert float(fa(x, xd, t)) == pytest.approx(m * ell**2, rel=1e-12)

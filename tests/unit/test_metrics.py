@@ -123,9 +123,7 @@ def test_sway_period_nan_below_two_oscillations() -> None:
     # 1.6 periods of 2.5 s after T
     m = compute_metrics(_sway_case(t_end=T_SLEW + 1.6 * PERIOD))
     assert math.isnan(m.sway_period_s)
-    assert compute_metrics(_sway_case(t_end=T_SLEW + 4.0 * PERIOD)).sway_period_s == pytest.approx(
-        PERIOD, rel=1e-2
-    )
+    assert compute_metrics(_sway_case(t_end=T_SLEW + 4.0 * PERIOD)).sway_period_s == pytest.approx(PERIOD, rel=1e-2)
 
 
 def test_to_dict_is_json_ready() -> None:

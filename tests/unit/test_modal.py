@@ -144,9 +144,7 @@ def _stepped_beam_omegas(sections, attr: str, head: float, omega_max: float) -> 
     grid = np.linspace(0.1, omega_max, 3000)
     values = [det(w) for w in grid]
     roots = [
-        brentq(det, grid[i], grid[i + 1], xtol=1e-12)
-        for i in range(len(grid) - 1)
-        if values[i] * values[i + 1] < 0.0
+        brentq(det, grid[i], grid[i + 1], xtol=1e-12) for i in range(len(grid) - 1) if values[i] * values[i + 1] < 0.0
     ]
     return np.array(roots)
 
@@ -236,9 +234,7 @@ def test_strain_energy_of_mass_normalised_modes(plane: str, attr: str) -> None:
     pm = getattr(_ref_jib(24, 3), plane)
 
     def integrand(x: np.ndarray) -> np.ndarray:
-        ei = np.array(
-            [E_STEEL * getattr(next(s for s in REF_SECTIONS if x_ < s.x_end), attr) for x_ in x]
-        )
+        ei = np.array([E_STEEL * getattr(next(s for s in REF_SECTIONS if x_ < s.x_end), attr) for x_ in x])
         return 0.5 * ei[:, None] * pm.shape(x, 2) ** 2
 
     energy = _gauss_integral(pm, integrand, n_points=3)
@@ -263,11 +259,7 @@ def test_integrals_against_quadrature() -> None:
         np.testing.assert_allclose(pm.x_moment, xmom, rtol=1e-10)
     cross = _gauss_integral(
         jm.y,
-        lambda x: (
-            _mu_of_x(x, REF_SECTIONS)[:, None, None]
-            * jm.y.shape(x)[:, :, None]
-            * jm.z.shape(x)[:, None, :]
-        ),
+        lambda x: _mu_of_x(x, REF_SECTIONS)[:, None, None] * jm.y.shape(x)[:, :, None] * jm.z.shape(x)[:, None, :],
     )
     cross += REF_HEAD * np.outer(jm.y.tip, jm.z.tip)
     np.testing.assert_allclose(jm.cross_mass, cross, atol=1e-10)
@@ -291,9 +283,7 @@ def _translation_load(x_nodes: np.ndarray, sections, head: float) -> np.ndarray:
     mu = _mu_of_x(0.5 * (x_nodes[1:] + x_nodes[:-1]), sections)
     full = np.zeros(2 * x_nodes.size)
     for e in range(h.size):
-        full[2 * e : 2 * e + 4] += mu[e] * np.array(
-            [h[e] / 2, h[e] ** 2 / 12, h[e] / 2, -(h[e] ** 2) / 12]
-        )
+        full[2 * e : 2 * e + 4] += mu[e] * np.array([h[e] / 2, h[e] ** 2 / 12, h[e] / 2, -(h[e] ** 2) / 12])
     full[-2] += head
     return full[2:]
 

@@ -18,9 +18,7 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 T_SLEW = 15.0
 
 
-def synthetic_result(
-    residual: float, slew_end: float = T_SLEW, t_end: float = 40.0
-) -> SimulationResult:
+def synthetic_result(residual: float, slew_end: float = T_SLEW, t_end: float = 40.0) -> SimulationResult:
     """A crane-like 90 deg slew: cycloidal drive, pendulum sway of the load, small chassis motions.
 
     `residual` scales the sway amplitude left after the slew, m.
@@ -45,9 +43,7 @@ def synthetic_result(
     load = np.column_stack([load_xy, np.full_like(t, height - rope)])
     eta = 1.0 + 0.05 * np.sin(2 * wd * t) * np.exp(-0.02 * t) + 0.03 * phi_dot
     eta_s = 1.0 + 0.08 * np.sin(2 * np.pi * 1.1 * t) * np.exp(-0.1 * t)
-    chassis = np.column_stack(
-        [1e-4 * np.sin(phi), 1.5e-3 * np.sin(phi) + 2e-4 * np.sin(wd * t), -2e-3 * np.sin(phi)]
-    )
+    chassis = np.column_stack([1e-4 * np.sin(phi), 1.5e-3 * np.sin(phi) + 2e-4 * np.sin(wd * t), -2e-3 * np.sin(phi)])
     angles = np.column_stack([1e-3 * np.sin(phi), 5e-4 * np.cos(phi), np.zeros_like(t)])
     names = CoordinateLayout(1, 1).names
     inputs = np.zeros((t.size, 6))
@@ -104,9 +100,7 @@ def test_figure_names() -> None:
 
 
 @pytest.mark.parametrize("count", [1, 3])
-def test_every_figure_is_a_png(
-    tmp_path: Path, three: dict[str, SimulationResult], count: int
-) -> None:
+def test_every_figure_is_a_png(tmp_path: Path, three: dict[str, SimulationResult], count: int) -> None:
     results = dict(list(three.items())[:count])
     dpi = 50
     paths = plot_figures(results, tmp_path / "figs", dpi=dpi)
@@ -163,18 +157,10 @@ def test_plotted_values_in_stated_units(three: dict[str, SimulationResult]) -> N
     drive = figure("fig08_drive", {"a": r})
     angle = next(ln for ln in drive.axes[0].get_lines() if ln.get_label() == "a")
     assert np.max(angle.get_ydata()) == pytest.approx(90.0)
-    z = next(
-        ln
-        for ln in figure("fig13_chassis_z", {"a": r}).axes[0].get_lines()
-        if ln.get_label() == "a"
-    )
+    z = next(ln for ln in figure("fig13_chassis_z", {"a": r}).axes[0].get_lines() if ln.get_label() == "a")
     assert z.get_ydata()[0] == 0.0
     np.testing.assert_allclose(z.get_ydata()[-1], -2.0, rtol=1e-9)  # -2 mm at the end of the slew
-    rx = next(
-        ln
-        for ln in figure("fig15_chassis_rx", {"a": r}).axes[0].get_lines()
-        if ln.get_label() == "a"
-    )
+    rx = next(ln for ln in figure("fig15_chassis_rx", {"a": r}).axes[0].get_lines() if ln.get_label() == "a")
     np.testing.assert_allclose(rx.get_ydata()[-1], 1.0, rtol=1e-9)  # 1 mrad
 
 

@@ -138,12 +138,7 @@ def test_default_matches_data_set(problem: Problem) -> None:
 def test_default_rigid_tip_height_matches_data_set_figure(problem: Problem) -> None:
     # The data set quotes a tip height of about 15.8 m; the rigid estimate ignores deflection.
     p = problem
-    tip = (
-        p.chassis.com_height
-        + p.upper.origin[2]
-        + p.jib.hinge[2]
-        + p.jib.length * math.sin(p.initial.luffing_angle)
-    )
+    tip = p.chassis.com_height + p.upper.origin[2] + p.jib.hinge[2] + p.jib.length * math.sin(p.initial.luffing_angle)
     assert tip == pytest.approx(15.8, abs=0.1)
 
 
@@ -347,9 +342,7 @@ def test_sections_within_tolerance_are_contiguous(tmp_path: Path) -> None:
 
 
 def test_both_deg_and_rad(tmp_path: Path) -> None:
-    path = write_edited(
-        tmp_path, ("luffing_angle_deg = 50.0", "luffing_angle_deg = 50.0\nluffing_angle_rad = 0.87")
-    )
+    path = write_edited(tmp_path, ("luffing_angle_deg = 50.0", "luffing_angle_deg = 50.0\nluffing_angle_rad = 0.87"))
     err = expect_error(path, "initial.luffing_angle_deg", "not both")
     assert "luffing_angle_rad" in err.reason
 

@@ -32,9 +32,7 @@ def _result() -> SimulationResult:
     names = CoordinateLayout(2, 1).names
     outputs = {}
     for k, (name, (rows, _)) in enumerate(OUTPUT_SHAPES.items()):
-        value = np.column_stack(
-            [(k + 1) * np.sin(t + j) * 10.0 ** (k % 7 - 3) for j in range(rows)]
-        )
+        value = np.column_stack([(k + 1) * np.sin(t + j) * 10.0 ** (k % 7 - 3) for j in range(rows)])
         outputs[name] = value[:, 0] if rows == 1 else value
     outputs["support_forces"] = rng.normal(size=(N_T, 3, 4))
     states = rng.normal(size=(N_T, 2 * len(names)))
@@ -158,9 +156,7 @@ def test_json_rejects_unknown_types(tmp_path: Path) -> None:
 
 
 def _snapshot(root: Path) -> dict[str, bytes]:
-    return {
-        str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()
-    }
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
 
 
 def _old_dir(tmp_path: Path) -> Path:
@@ -216,9 +212,7 @@ def test_atomic_dir_refuses_a_file(tmp_path: Path) -> None:
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
 
 
-def test_atomic_dir_failed_swap_restores_old(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_atomic_dir_failed_swap_restores_old(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     out = _old_dir(tmp_path)
     before = _snapshot(out)
     real_rename = os.rename

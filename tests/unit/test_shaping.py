@@ -61,12 +61,8 @@ def test_residual_vibration_formula(zeta: float) -> None:
     assert residual_vibration(Shaper((0.0,), (1.0,)), f, zeta) == pytest.approx(1.0)
     if zeta == 0.0:
         # undamped closed forms: |cos(pi f / (2 f0))| and its square
-        np.testing.assert_allclose(
-            residual_vibration(zv(1.0), f), np.abs(np.cos(np.pi * f / 2)), atol=1e-15
-        )
-        np.testing.assert_allclose(
-            residual_vibration(zvd(1.0), f), np.cos(np.pi * f / 2) ** 2, atol=1e-15
-        )
+        np.testing.assert_allclose(residual_vibration(zv(1.0), f), np.abs(np.cos(np.pi * f / 2)), atol=1e-15)
+        np.testing.assert_allclose(residual_vibration(zvd(1.0), f), np.cos(np.pi * f / 2) ** 2, atol=1e-15)
     # ZVD also has zero slope at the design frequency; ZV has a V-shaped notch (slope pi/2 undamped)
     h = 1e-4
     zv_slope = residual_vibration(zv(1.0, zeta), 1 + h, zeta) / h
@@ -99,9 +95,7 @@ def test_zvd_less_sensitive_than_zv_to_frequency_error() -> None:
         f_true = error * F_DESIGN
         t_end = 12.0
         res = {
-            make.__name__: _residual_amplitude(
-                ShapedDrive(BASE, make(F_DESIGN)), f_true, 0.0, t_end
-            )
+            make.__name__: _residual_amplitude(ShapedDrive(BASE, make(F_DESIGN)), f_true, 0.0, t_end)
             for make in (zv, zvd)
         }
         unshaped = _residual_amplitude(BASE, f_true, 0.0, t_end)
@@ -152,9 +146,7 @@ def test_shaped_trapezoid_infeasible() -> None:
         ((-1.0, 1.0), (0.5, 0.5), ">= 0"),
     ],
 )
-def test_shaper_rejects_bad_input(
-    times: tuple[float, ...], amps: tuple[float, ...], match: str
-) -> None:
+def test_shaper_rejects_bad_input(times: tuple[float, ...], amps: tuple[float, ...], match: str) -> None:
     with pytest.raises(ValueError, match=match):
         Shaper(times, amps)
 
