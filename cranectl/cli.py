@@ -299,6 +299,12 @@ def _add_optimize(commands: Any) -> None:
         help="model inside the NLP: full or reduced (rigid jib); default: [optimization].model",
     )
     p.add_argument("--verbose", action="store_true", help="show Ipopt's progress")
+    p.add_argument(
+        "--compiled",
+        action="store_true",
+        help="evaluate the NLP's derivatives as compiled C: about twice as fast per solve; the first use of a "
+        "crane structure runs gcc for about a minute (cached on disk)",
+    )
     p.set_defaults(handler=_run_optimize)
 
 
@@ -309,7 +315,7 @@ def _run_optimize(args: argparse.Namespace) -> int:
     ipopt = IpoptOptions(max_iter=problem.optimization.max_iter, verbose=args.verbose)
     print(f"optimising {problem.name}: NLP with the {args.model or problem.optimization.model} model ...")
     try:
-        result = optimize_slew(problem, model_choice=args.model, ipopt=ipopt, crane=crane)
+        result = optimize_slew(problem, model_choice=args.model, ipopt=ipopt, crane=crane, compiled=args.compiled)
     except OptimizationError as exc:
         raise _FailedRun(f"optimisation failed: {exc}; no profile written to {out}") from exc
     if not result.success or result.verified is None or result.metrics is None:

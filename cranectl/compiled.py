@@ -19,11 +19,13 @@ import tempfile
 import time
 import warnings
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import casadi as ca
 
+from cranectl.collocation import PointFunctions
 from cranectl.model import CraneModel
 
 __all__ = [
@@ -36,6 +38,7 @@ __all__ = [
     "cache_dir",
     "compile_functions",
     "compiled_model",
+    "compiled_point_functions",
     "ode_jacobian",
     "with_ode_jacobian",
 ]
@@ -247,3 +250,20 @@ def with_ode_jacobian(model: CraneModel) -> CraneModel:
         "crane_ode", [x, u, p], [ode(x, u, p)], ["x", "u", "p"], ["xdot"], {"custom_jacobian": jac, "jac_penalty": 0}
     )
     return replace(model, ode=custom)
+
+
+def compiled_point_functions(model: CraneModel, directory: Path | None = None) -> PointFunctions:
+    """The collocation NLP's per-point residual, Jacobian and Hessian as compiled C, or the VM ones.
+
+    The Hessian (about 420k instructions) and the rest go to two libraries built side by side by two compiler
+    processes; both are cached like the model's, so only the first optimisation of a structure pays for gcc.
+    """
+    point = PointFunctions.of(model)
+    s = model.structure
+    label = f"colloc_f{s.n_feet}_y{s.modes_y}_z{s.modes_z}"
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        first = pool.submit(compile_functions, f"{label}_jac", [point.residual, point.jacobian], directory)
+        second = pool.submit(compile_functions, f"{label}_hess", [point.hessian], directory)
+        (residual, jacobian), _ = first.result()
+        (hessian,), _ = second.result()
+    return PointFunctions(residual=residual, jacobian=jacobian, hessian=hessian)

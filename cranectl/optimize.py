@@ -22,6 +22,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from cranectl.collocation import CollocationOptions, SlewTranscription, SplineSpec, transcribe_slew
+from cranectl.compiled import compiled_point_functions
 from cranectl.crane import Crane, build_crane, manoeuvre_drives
 from cranectl.drives import BSplineDrive, Cycloidal, Drive, InfeasibleProfileError, check_limits
 from cranectl.metrics import Metrics, compute_metrics
@@ -113,6 +114,9 @@ class SlewOptimizer:
     with_jerk_limit : bool
         Whether the NLP has jerk bounds.
     ipopt : IpoptOptions
+    compiled : bool
+        Evaluate the NLP's per-point derivatives as compiled C (cached on disk; the first build runs gcc for
+        about a minute) instead of in the CasADi VM. Same Functions, so the same iterates to rounding.
     """
 
     def __init__(
@@ -123,10 +127,12 @@ class SlewOptimizer:
         jerk_weight: float,
         with_jerk_limit: bool,
         ipopt: IpoptOptions,
+        compiled: bool = False,
     ) -> None:
         t0 = time.perf_counter()
         self.model = model
-        self.tr: SlewTranscription = transcribe_slew(model, spline, collocation, jerk_weight, with_jerk_limit)
+        point = compiled_point_functions(model) if compiled else None
+        self.tr: SlewTranscription = transcribe_slew(model, spline, collocation, jerk_weight, with_jerk_limit, point)
         self.solver = ca.nlpsol("slew", "ipopt", self.tr.nlp, {**ipopt.as_dict(), **self.tr.derivatives})
         self.with_jerk_limit = with_jerk_limit
         self.build_s = time.perf_counter() - t0
@@ -288,12 +294,14 @@ def slew_optimizer(
     jerk_weight: float,
     with_jerk_limit: bool,
     ipopt: IpoptOptions,
-) -> SlewOptimizer:
-    """A cached `SlewOptimizer`: one NLP build per structure and transcription in a process."""
-    key = (model.structure, spline, collocation, jerk_weight, with_jerk_limit, ipopt)
-    if key not in _OPTIMIZERS:
-        _OPTIMIZERS[key] = SlewOptimizer(model, spline, collocation, jerk_weight, with_jerk_limit, ipopt)
-    return _OPTIMIZERS[key]
+    compiled: bool = False,
+) -> tuple[SlewOptimizer, bool]:
+    """A cached `SlewOptimizer`, one NLP build per structure and transcription in a process; True if built now."""
+    key = (model.structure, spline, collocation, jerk_weight, with_jerk_limit, ipopt, compiled)
+    built_now = key not in _OPTIMIZERS
+    if built_now:
+        _OPTIMIZERS[key] = SlewOptimizer(model, spline, collocation, jerk_weight, with_jerk_limit, ipopt, compiled)
+    return _OPTIMIZERS[key], built_now
 
 
 @dataclass(frozen=True)
@@ -342,6 +350,7 @@ def optimize_slew(
     ipopt: IpoptOptions | None = None,
     crane: Crane | None = None,
     verify: bool = True,
+    compiled: bool = False,
 ) -> OptimizationResult:
     """Optimise the slewing profile of a problem's manoeuvre and verify it with the full model.
 
@@ -357,6 +366,8 @@ def optimize_slew(
         The full-model crane of `problem`, if already built.
     verify : bool
         Simulate the optimum with the full model (required for success).
+    compiled : bool
+        Compiled per-point derivatives in the NLP (see `SlewOptimizer`).
     """
     opt, man, lim = problem.optimization, problem.manoeuvre, problem.limits
     _check_request(man.slew_angle, man.duration, lim.max_speed, lim.max_acceleration)  # before any build
@@ -366,13 +377,13 @@ def optimize_slew(
     spline = SplineSpec(opt.n_coefficients, opt.spline_degree)
     colloc = CollocationOptions(intervals=opt.intervals, degree=opt.collocation_degree)
     ipopt = ipopt or IpoptOptions(max_iter=opt.max_iter)
-    fresh = (nlp_crane.model.structure, spline, colloc, opt.jerk_weight, lim.max_jerk is not None, ipopt)
-    built_before = fresh in _OPTIMIZERS
-    solver = slew_optimizer(nlp_crane.model, spline, colloc, opt.jerk_weight, lim.max_jerk is not None, ipopt)
+    solver, built_now = slew_optimizer(
+        nlp_crane.model, spline, colloc, opt.jerk_weight, lim.max_jerk is not None, ipopt, compiled
+    )
     sol = solver.solve(
         nlp_crane.static, man.slew_angle, man.duration, lim.max_speed, lim.max_acceleration, lim.max_jerk, guess
     )
-    build_s = 0.0 if built_before else solver.build_s
+    build_s = solver.build_s if built_now else 0.0
     if not sol.success:
         return OptimizationResult(False, f"ipopt: {sol.status}", sol, choice, build_s, None, None)
     report = check_limits(sol.drive, man.duration, lim.max_speed, lim.max_acceleration, lim.max_jerk, dt=1e-3)

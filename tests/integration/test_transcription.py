@@ -6,8 +6,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from cranectl.collocation import CollocationOptions, SplineSpec, transcribe_slew
-from cranectl.crane import Crane
+from cranectl.collocation import CollocationOptions, PointFunctions, SplineSpec, transcribe_slew
+from cranectl.compiled import compiled_point_functions
+from cranectl.crane import Crane, build_crane
+from cranectl.optimize import nlp_problem
+from cranectl.problem import Problem
 
 
 def _parameters(tr, crane: Crane, duration: float) -> np.ndarray:
@@ -37,3 +40,21 @@ def test_assembled_jacobian_and_hessian_equal_automatic_differentiation(referenc
     np.testing.assert_allclose(np.array(jac_asm), np.array(jac_ref), rtol=1e-9, atol=1e-9)
     hess_ref = np.array(h_ad(w0, par))
     np.testing.assert_allclose(np.array(hess_asm), hess_ref, rtol=1e-8, atol=1e-8 * np.abs(hess_ref).max())
+
+
+def test_compiled_point_functions_equal_the_vm_ones(reference_problem: Problem) -> None:
+    # the rigid-jib structure: the same code path as the full model's at a third of gcc's time
+    crane = build_crane(nlp_problem(reference_problem, "reduced"))
+    vm, c = PointFunctions.of(crane.model), compiled_point_functions(crane.model)
+    rng = np.random.default_rng(11)
+    n, s = crane.model.coords.n, crane.static
+    z = np.concatenate([s.x, 1e-2 * rng.normal(size=n + 2)]) + 1e-3 * rng.normal(size=3 * n + 2)
+    par = np.concatenate([s.p, [15.0, s.u[2], s.l0], np.full(n, 1e-4)])
+    lam = rng.normal(size=n)
+    for ref, fast, args in (
+        (vm.residual, c.residual, (z, par)),
+        (vm.jacobian, c.jacobian, (z, par)),
+        (vm.hessian, c.hessian, (z, par, lam)),
+    ):
+        expected = np.array(ref(*args))
+        np.testing.assert_allclose(np.array(fast(*args)), expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
