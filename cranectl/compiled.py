@@ -253,17 +253,19 @@ def with_ode_jacobian(model: CraneModel) -> CraneModel:
 
 
 def compiled_point_functions(model: CraneModel, directory: Path | None = None) -> PointFunctions:
-    """The collocation NLP's per-point residual, Jacobian and Hessian as compiled C, or the VM ones.
+    """The collocation NLP's per-point Jacobian and Hessian as compiled C (or the VM ones if that fails).
 
-    The Hessian (about 420k instructions) and the rest go to two libraries built side by side by two compiler
-    processes; both are cached like the model's, so only the first optimisation of a structure pays for gcc.
+    The residual stays in the VM: it is cheap, and CasADi differentiates it for its own bookkeeping (the
+    gradient of the Lagrangian), which a compiled External cannot do. The Jacobian (about 140k instructions)
+    and the Hessian (about 420k) are two libraries built side by side by two compiler processes and cached like
+    the model's, so only the first optimisation of a structure pays for gcc.
     """
     point = PointFunctions.of(model)
     s = model.structure
     label = f"colloc_f{s.n_feet}_y{s.modes_y}_z{s.modes_z}"
     with ThreadPoolExecutor(max_workers=2) as pool:
-        first = pool.submit(compile_functions, f"{label}_jac", [point.residual, point.jacobian], directory)
+        first = pool.submit(compile_functions, f"{label}_jac", [point.jacobian], directory)
         second = pool.submit(compile_functions, f"{label}_hess", [point.hessian], directory)
-        (residual, jacobian), _ = first.result()
+        (jacobian,), _ = first.result()
         (hessian,), _ = second.result()
-    return PointFunctions(residual=residual, jacobian=jacobian, hessian=hessian)
+    return PointFunctions(residual=point.residual, jacobian=jacobian, hessian=hessian)

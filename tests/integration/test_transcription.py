@@ -52,7 +52,6 @@ def test_compiled_point_functions_equal_the_vm_ones(reference_problem: Problem) 
     par = np.concatenate([s.p, [15.0, s.u[2], s.l0], np.full(n, 1e-4)])
     lam = rng.normal(size=n)
     for ref, fast, args in (
-        (vm.residual, c.residual, (z, par)),
         (vm.jacobian, c.jacobian, (z, par)),
         (vm.hessian, c.hessian, (z, par, lam)),
     ):
