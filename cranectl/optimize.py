@@ -84,7 +84,7 @@ class NlpSolution:
     objective : E_res + regulariser at the optimum, J
     residual_energy : E_res, J (energy of the residual oscillation at T, inertial frame)
     predicted_sway_m : A_pred, m
-    w, lam_g, lam_x : primal and dual solution (for a warm start)
+    w, lam_g, lam_x : the raw primal and dual solution
     """
 
     success: bool
@@ -152,8 +152,8 @@ class SlewOptimizer:
         Parameters
         ----------
         guess : Drive or NlpSolution, optional
-            Initial guess: a profile (simulated to initialise the states) or an earlier solution (warm start).
-            Default: the cycloidal profile.
+            Initial guess: a profile, or an earlier solution's profile (warm start), simulated with this
+            call's parameters to initialise the states. Default: the cycloidal profile.
 
         Raises
         ------
@@ -182,12 +182,12 @@ class SlewOptimizer:
                 # a hair inside the limit: Ipopt meets bounds only to its tolerance, the 1 ms check is exact
                 lbg[rows], ubg[rows] = -bound * _LIMIT_MARGIN, bound * _LIMIT_MARGIN
 
-        args = {"p": par, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
-        if isinstance(guess, NlpSolution):
-            args.update(x0=guess.w, lam_g0=guess.lam_g, lam_x0=guess.lam_x)
-        else:
-            drive = guess or Cycloidal(amplitude=angle, duration=duration, start=phi0)
-            args["x0"] = self._initial_guess(static, drive, duration)
+        # An earlier solution warm-starts through its profile: the states are re-simulated with this call's
+        # parameters. Its raw variables, from another static state, sent Ipopt into minutes of restoration.
+        drive = guess.drive if isinstance(guess, NlpSolution) else guess
+        drive = drive or Cycloidal(amplitude=angle, duration=duration, start=phi0)
+        x0 = self._initial_guess(static, drive, duration)
+        args = {"p": par, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "x0": x0}
         t0 = time.perf_counter()
         sol = self.solver(**args)
         solve_s = time.perf_counter() - t0

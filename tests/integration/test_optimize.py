@@ -2,19 +2,16 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from cranectl.baselines import baseline_drives
 from cranectl.cli import main
-from cranectl.crane import Crane, manoeuvre_drives
-from cranectl.drives import check_limits
-from cranectl.metrics import compute_metrics
+from cranectl.drives import BSplineDrive, check_limits
 from cranectl.optimize import optimize_slew
 from cranectl.problem import Problem, default_problem_path, with_values
-from cranectl.simulate import simulate
 
 
 def test_an_impossible_slew_is_refused_and_writes_nothing(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
@@ -29,24 +26,34 @@ def test_an_impossible_slew_is_refused_and_writes_nothing(tmp_path: Path, capsys
     assert not out.exists()
 
 
-def test_optimised_profile_leaves_millimetres_of_sway(reference_problem: Problem, reference_crane: Crane) -> None:
-    result = optimize_slew(reference_problem, crane=reference_crane)
-    assert result.success, result.status
-    lim, man = reference_problem.limits, reference_problem.manoeuvre
-    report = check_limits(result.drive, man.duration, lim.max_speed, lim.max_acceleration, dt=1e-3)
-    assert report.ok, report.violations
-    sway = result.metrics.residual_sway_m
+def test_optimize_command_on_the_reference_case(tmp_path: Path, reference_problem: Problem) -> None:
+    """cranectl optimize: mm-level verified sway, far below every baseline; limits hold on 1 ms; reproducible."""
+    out = tmp_path / "opt"
+    assert main(["optimize", "--out", str(out)]) == 0
+    record = json.loads((out / "metrics.json").read_text())
+    assert record["ipopt_status"] == "Solve_Succeeded"
+    sway = record["verified"]["residual_sway_m"]
+    baselines = {name: m["residual_sway_m"] for name, m in record["baselines"].items()}
+    assert set(baselines) == {"cycloidal", "trapezoid", "zv", "zvd"}
     assert sway <= 2e-3
-    baselines = {}
-    for name in ("cycloidal", "zvd"):
-        drive = baseline_drives(reference_problem, reference_crane)[name]
-        run = simulate(
-            reference_crane.model, reference_crane.static, manoeuvre_drives(reference_problem, drive), man.t_end
-        )
-        baselines[name] = compute_metrics(run).residual_sway_m
     assert sway * 200 <= baselines["cycloidal"]
-    assert sway < baselines["zvd"]
-    assert np.isfinite(result.nlp.predicted_sway_m)
+    assert sway < min(baselines.values())
+    # the NLP's own prediction of the sway (from its state at T) is of the same, tiny, order
+    assert record["predicted_residual_sway_m"] <= 2e-3
+
+    spline = json.loads((out / "spline.json").read_text())
+    drive = BSplineDrive(tuple(spline["knots"]), tuple(spline["coefficients"]), spline["degree"])
+    lim, man = reference_problem.limits, reference_problem.manoeuvre
+    report = check_limits(drive, man.duration, lim.max_speed, lim.max_acceleration, dt=1e-3)
+    assert report.ok, report.violations
+    assert drive.evaluate(np.array([man.duration]))[0][0] == pytest.approx(man.slew_angle, abs=1e-9)
+
+    # the written profile reproduces the verified run
+    again = tmp_path / "again"
+    assert main(["simulate", "--profile", str(out / "profile.csv"), "--method", "cvodes", "--out", str(again)]) == 0
+    replay = json.loads((again / "metrics.json").read_text())
+    assert replay["residual_sway_m"] == pytest.approx(sway, rel=0.05, abs=2e-5)
+    assert (out / "fig10_load_path.png").stat().st_size > 10_000
 
 
 # The rope cannot get 6 m longer (the load hangs 2 m above the ground): it gets 6 m shorter. T = 12 s leaves
