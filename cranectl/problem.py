@@ -55,11 +55,27 @@ Vec3 = tuple[float, float, float]
 
 PROFILES = ("hold", "cycloidal", "trapezoid", "csv")
 METHODS = ("rk4", "cvodes")
+# Most output samples of one simulation (each holds the state, 2n floats, and the outputs), and most RK4 steps
+# per output interval (one interval is unrolled into one compiled Function); `cranectl.simulate` enforces both.
+MAX_OUTPUT_SAMPLES = 1_000_000
+MAX_RK4_SUBSTEPS = 1000
 
 # Geometric tolerance (m) for the planarity, contiguity and coincidence checks.
 _GEOM_TOL = 1e-9
 # Minimum clearance (m) of the jib tip above the load demanded by the rigid-geometry estimate.
 _TIP_CLEARANCE = 0.5
+# Shortest jib section as a fraction of jib.length: each section gets at least one beam element, and a much
+# shorter element makes the FEM stiffness matrix singular in double precision.
+_MIN_SECTION_FRACTION = 1e-3
+# Largest ratio of the second moments of area of two sections (a larger one makes the FEM singular).
+_MAX_SECTION_RATIO = 1e6
+# Plausible magnitudes of an SI value of a crane (the largest is Young's modulus, ~2e11 Pa): beyond them the
+# products in the checks and the model overflow or underflow (a traceback, a NaN static state).
+_MAX_MAGNITUDE = 1e15
+_MIN_POSITIVE = 1e-15
+# Largest count (the solvers take C ints) and largest jib mesh (a dense eigenproblem: ~10 s at 1000 elements).
+_MAX_INT = 2**31 - 1
+_MAX_FEM_ELEMENTS = 1000
 
 
 class ProblemError(ValueError):
@@ -642,6 +658,9 @@ def _to_float(value: object, source: str, key: str, unit: str) -> float:
         raise ProblemError(source, key, f"is too large for a float (got {value!r})") from None
     if not math.isfinite(x):
         raise ProblemError(source, key, f"must be finite (got {x})")
+    if abs(x) > _MAX_MAGNITUDE:
+        got = f"{_fmt(x)}{' ' + unit if unit else ''}"
+        raise ProblemError(source, key, f"is implausibly large: must be <= {_MAX_MAGNITUDE:g} in size (got {got})")
     return x
 
 
@@ -658,6 +677,8 @@ def _check_range(
     got = f"(got {_fmt(x)}{' ' + unit if unit else ''})"
     if gt is not None and not x > gt:
         raise ProblemError(source, key, f"must be > {_fmt(gt)} {got}")
+    if gt == 0.0 and x < _MIN_POSITIVE:
+        raise ProblemError(source, key, f"is implausibly small: must be >= {_MIN_POSITIVE:g} {got}; check the unit")
     if ge is not None and not x >= ge:
         raise ProblemError(source, key, f"must be >= {_fmt(ge)} {got}")
     if lt is not None and not x < lt:
@@ -697,7 +718,7 @@ def _optional_number(t: _Table, name: str, unit: str, *, gt: float) -> float | N
     return _number(t, name, unit, gt=gt)
 
 
-def _integer(t: _Table, name: str, *, default: int, ge: int) -> int:
+def _integer(t: _Table, name: str, *, default: int, ge: int, le: int = _MAX_INT) -> int:
     if name not in t.data:
         return default
     value = t.data[name]
@@ -706,6 +727,8 @@ def _integer(t: _Table, name: str, *, default: int, ge: int) -> int:
     n = int(value)
     if n < ge:
         raise t.error(name, f"must be >= {ge} (got {n})")
+    if n > le:
+        raise t.error(name, f"must be <= {le} (got {n})")
     return n
 
 
@@ -901,6 +924,13 @@ def _sections(t: _Table, length: float) -> tuple[JibSection, ...]:
             raise s.error("x_start", reason)
         if not x_end > x_start:
             raise s.error("x_end", f"must be > x_start = {_fmt(x_start)} m (got {_fmt(x_end)} m)")
+        if x_end - x_start < _MIN_SECTION_FRACTION * length:
+            raise s.error(
+                "x_end",
+                f"the section is {_fmt(x_end - x_start)} m long; a section must be at least "
+                f"{_fmt(_MIN_SECTION_FRACTION * length)} m ({_MIN_SECTION_FRACTION:g} jib.length) long, or the jib "
+                "FEM is singular; merge it with its neighbour",
+            )
         sections.append(
             JibSection(
                 x_start=x_start,
@@ -910,6 +940,18 @@ def _sections(t: _Table, length: float) -> tuple[JibSection, ...]:
                 I_z=_number(s, "I_z", "m^4", gt=0.0),
             )
         )
+    for name in ("I_y", "I_z"):
+        values = [getattr(s, name) for s in sections]
+        if max(values) > _MAX_SECTION_RATIO * min(values):
+            median = sorted(values)[len(values) // 2]
+            k = max(range(len(values)), key=lambda i: abs(math.log(values[i] / median)))
+            raise ProblemError(
+                t.source,
+                f"{t.path}.sections[{k}].{name}",
+                f"the sections' {name} range from {_fmt(min(values))} to {_fmt(max(values))} m^4; they must lie "
+                f"within a factor {_MAX_SECTION_RATIO:g} of each other, or the jib FEM is singular "
+                f"(got {_fmt(values[k])} m^4 here)",
+            )
     last = sections[-1].x_end
     if abs(last - length) > _GEOM_TOL:
         raise ProblemError(
@@ -1029,11 +1071,14 @@ def _limits(t: _Table) -> Limits:
 
 def _model(t: _Table) -> ModelOptions:
     d = ModelOptions()
-    return ModelOptions(
-        modes_y=_integer(t, "modes_y", default=d.modes_y, ge=0),
-        modes_z=_integer(t, "modes_z", default=d.modes_z, ge=0),
-        fem_elements=_integer(t, "fem_elements", default=d.fem_elements, ge=20),
-    )
+    fem = _integer(t, "fem_elements", default=d.fem_elements, ge=20, le=_MAX_FEM_ELEMENTS)
+    modes = {}
+    for name in ("modes_y", "modes_z"):
+        n = _integer(t, name, default=getattr(d, name), ge=0)
+        if n > 2 * fem:  # a bending plane of the clamped mesh has 2 DOFs per element
+            raise t.error(name, f"must be <= {2 * fem}, the DOFs of one bending plane of the jib FEM (got {n})")
+        modes[name] = n
+    return ModelOptions(fem_elements=fem, **modes)
 
 
 def _simulation(t: _Table) -> SimulationOptions:
@@ -1099,6 +1144,44 @@ def _check_tip_above_load(p: Problem, source: str) -> None:
         )
 
 
+def _check_rope_strain(p: Problem, source: str) -> None:
+    """The load must stretch the rope by less than its own length (static strain m_L g / EA < 1)."""
+    weight = p.load.mass * p.environment.gravity
+    if not p.rope.axial_stiffness > weight:
+        raise ProblemError(
+            source,
+            "rope.axial_stiffness",
+            f"must be more than the load's weight load.mass * environment.gravity = {_fmt(weight)} N, or the load "
+            f"stretches the rope by more than its own length (got {_fmt(p.rope.axial_stiffness)} N)",
+        )
+
+
+def _check_simulation_size(p: Problem, source: str) -> None:
+    """The output grid over t_end and the RK4 steps per output interval must stay computable."""
+    sim = p.simulation
+    samples = p.manoeuvre.t_end / sim.output_step
+    if not samples <= MAX_OUTPUT_SAMPLES:
+        raise ProblemError(
+            source,
+            "simulation.output_step",
+            f"gives {samples:.3g} output samples over manoeuvre.t_end = {_fmt(p.manoeuvre.t_end)} s, more than "
+            f"{MAX_OUTPUT_SAMPLES}; raise it (got {_fmt(sim.output_step)} s)",
+        )
+    if sim.method == "rk4" and sim.output_step < sim.step * (1 - 1e-9):
+        raise ProblemError(
+            source,
+            "simulation.output_step",
+            f"must be at least the RK4 step simulation.step = {_fmt(sim.step)} s (got {_fmt(sim.output_step)} s)",
+        )
+    if sim.method == "rk4" and not sim.output_step / sim.step <= MAX_RK4_SUBSTEPS:
+        raise ProblemError(
+            source,
+            "simulation.step",
+            f"gives {sim.output_step / sim.step:.3g} RK4 steps per output interval (simulation.output_step = "
+            f"{_fmt(sim.output_step)} s), more than {MAX_RK4_SUBSTEPS}; raise it (got {_fmt(sim.step)} s)",
+        )
+
+
 # --------------------------------------------------------------------------------------------
 # Public API
 # --------------------------------------------------------------------------------------------
@@ -1159,6 +1242,8 @@ def problem_from_dict(data: Mapping[str, Any], source: str = "<dict>", base_dir:
     )
     _check_cylinder_pivots(problem, source)
     _check_tip_above_load(problem, source)
+    _check_rope_strain(problem, source)
+    _check_simulation_size(problem, source)
     return problem
 
 

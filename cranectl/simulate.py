@@ -36,6 +36,7 @@ from cranectl.contact import (
 from cranectl.contact import initial_mode as _initial_mode
 from cranectl.drives import Drive, Hold
 from cranectl.model import CraneModel
+from cranectl.problem import MAX_OUTPUT_SAMPLES, MAX_RK4_SUBSTEPS
 from cranectl.statics import StaticState
 from cranectl.trajectory import SLIDE, ContactEvent, SimulationResult
 
@@ -165,6 +166,8 @@ class _Stepper:
                     "abstol": self.opts.atol,
                     "max_num_steps": self.opts.max_steps,
                     "show_eval_warnings": False,
+                    # a failure is reported by the result's status; no SUNDIALS message on stderr besides it
+                    "disable_internal_warnings": True,
                 },
             )
             fn = integ
@@ -251,6 +254,7 @@ class _Stepper:
                     "reltol": self.opts.rtol,
                     "abstol": self.opts.atol,
                     "max_num_steps": self.opts.max_steps,
+                    "disable_internal_warnings": True,
                 }
                 integ = ca.integrator("span_cvodes", "cvodes", dae, 0.0, 1.0, opts)
                 fn = ca.Function("span", [x, t_s, d_s, p_s], [integ(x0=x, p=ca.vertcat(p_s, t_s, d_s))["xf"]])
@@ -326,10 +330,22 @@ def simulate(
         raise ValueError(
             f"the slew drive starts at {phi_w0:.6g} rad but the static state has phi_w = {static.u[0]:.6g} rad"
         )
+    if not all(np.all(np.isfinite(v)) for v in (static.x, static.u, static.p)):
+        raise ValueError("the static state is not finite (NaN or inf): the crane has no static equilibrium")
     n = model.coords.n
+    if not t_end / opts.output_step <= MAX_OUTPUT_SAMPLES:
+        raise ValueError(
+            f"t_end / output_step = {t_end:g} s / {opts.output_step:g} s is more than {MAX_OUTPUT_SAMPLES} output "
+            "samples; raise simulation.output_step or shorten the simulated time"
+        )
     n_out = max(1, round(t_end / opts.output_step))
     dt = t_end / n_out
     if opts.method == "rk4":
+        if not dt / opts.step <= MAX_RK4_SUBSTEPS:
+            raise ValueError(
+                f"output_step / step = {dt:g} s / {opts.step:g} s is more than {MAX_RK4_SUBSTEPS} RK4 steps per output "
+                "interval; raise simulation.step or lower simulation.output_step"
+            )
         k_sub = max(1, round(dt / opts.step))
         dt = k_sub * opts.step if abs(k_sub * opts.step - dt) > 1e-12 * dt else dt
         n_out = max(1, round(t_end / dt))
