@@ -21,7 +21,7 @@ import numpy as np
 
 from cranectl import __version__
 from cranectl.baselines import baseline_drives
-from cranectl.crane import build_crane, manoeuvre_drives
+from cranectl.crane import Crane, build_crane, manoeuvre_drives
 from cranectl.drives import InfeasibleProfileError, ProfileError, read_profile_csv, write_profile_csv
 from cranectl.metrics import compute_metrics
 from cranectl.optimize import IpoptOptions, OptimizationError, optimize_slew
@@ -52,6 +52,14 @@ _BAR_WIDTH = 30
 
 class _UserError(Exception):
     """An input error found by the CLI itself (reported like the library's errors)."""
+
+
+def _build_crane(problem: Problem) -> Crane:
+    """`build_crane`, with a crane that cannot stand (tips over, no equilibrium) reported against its file."""
+    try:
+        return build_crane(problem)
+    except StaticsError as exc:
+        raise _UserError(f"{problem.source}: {exc}") from exc
 
 
 class _FailedRun(Exception):
@@ -235,7 +243,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else Path("out") / problem.name
 
     t_build = time.perf_counter()
-    crane = build_crane(problem)
+    crane = _build_crane(problem)
     crane_build_s = time.perf_counter() - t_build
     progress = None if args.quiet else _progress_bar(t_end, sys.stderr)
     result = simulate(crane.model, crane.static, drives, t_end, options, progress=progress)
@@ -311,7 +319,7 @@ def _add_optimize(commands: Any) -> None:
 def _run_optimize(args: argparse.Namespace) -> int:
     problem = load_problem(args.problem if args.problem is not None else default_problem_path())
     out = args.out if args.out is not None else Path("out") / f"{problem.name}-optimized"
-    crane = build_crane(problem)
+    crane = _build_crane(problem)
     ipopt = IpoptOptions(max_iter=problem.optimization.max_iter, verbose=args.verbose)
     print(f"optimising {problem.name}: NLP with the {args.model or problem.optimization.model} model ...")
     try:
@@ -401,6 +409,7 @@ def _run_verify(args: argparse.Namespace) -> int:
     if not exudyn_available():
         raise _UserError("'cranectl verify' needs Exudyn: pip install 'cranectl[verify]'")
     problem = load_problem(args.problem if args.problem is not None else default_problem_path())
+    _build_crane(problem)  # a crane that cannot stand is the user's error, named against the file, before Exudyn
     drives, _ = _drives(problem, args.profile)
     t_end = problem.manoeuvre.t_end if args.t_end is None else args.t_end
     if not (math.isfinite(t_end) and t_end >= drives.end):

@@ -165,12 +165,15 @@ def static_state(model: CraneModel, problem: Problem, modes: JibModes) -> Static
     x = np.concatenate([q, np.zeros(n)])
     named = dict(zip(model.outputs.name_out(), model.outputs(x, u, p), strict=True))
     cyl_force = float(named["cylinder_force"])
-    if float(named["rope_stretch"]) <= 0:
-        raise StaticsError("static state: the rope is slack; the load cannot hang at the given height")
-    if cyl_force <= 0:
-        raise StaticsError("static state: the luffing cylinder is in tension; check the cylinder pivots")
     support = np.array(named["support_forces"])
-    if np.any(support[2] <= 0):
+    # "not > 0" so that a NaN from an extreme crane fails here too
+    if not all(np.all(np.isfinite(v)) for v in (x, support, [l0, l_u0, cyl_force])):
+        raise StaticsError("static state: not finite (NaN or inf); the crane's data are beyond what it can model")
+    if not float(named["rope_stretch"]) > 0:
+        raise StaticsError("static state: the rope is slack; the load cannot hang at the given height")
+    if not cyl_force > 0:
+        raise StaticsError("static state: the luffing cylinder is in tension; check the cylinder pivots")
+    if not np.all(support[2] > 0):
         foot = int(np.argmin(support[2]))
         raise StaticsError(
             f"static state: the crane tips over: support {foot + 1} (supports.feet[{foot}]) would have to "

@@ -177,11 +177,6 @@ def test_crane_that_tips_over_exits_2(tmp_path: Path, capsys: pytest.CaptureFixt
     assert not out.exists() and leftovers(tmp_path, "out") == []
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="cli._run_simulate reports StaticsError without the problem file; fix: wrap build_crane(problem) in "
-    "`except StaticsError as exc: raise _UserError(f'{problem.source}: {exc}') from exc`",
-)
 def test_crane_that_tips_over_names_the_file(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     bad = write_edited(tmp_path, *TIPPING["huge load"])
     line = failed(capsys, 2, "simulate", str(bad), "--out", str(tmp_path / "o"), "--quiet")
