@@ -1,0 +1,62 @@
+"""The notebooks: each jupytext script in notebooks/ runs from top to bottom, and its .ipynb twin is in sync.
+
+The scripts (`notebooks/*.py`, jupytext percent format) are the sources; the .ipynb files are made from them by
+`jupytext --to ipynb notebooks/<name>.py` and committed without outputs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jupytext
+import nbformat
+import pytest
+from nbclient import NotebookClient
+
+NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
+SCRIPTS = sorted(NOTEBOOK_DIR.glob("*.py"))
+# Optional dependencies of a notebook, found in its source: the notebook is skipped when one is missing.
+OPTIONAL = {"cranectl.verify": "exudyn"}
+
+
+def _needs(source: str) -> list[str]:
+    return [module for marker, module in OPTIONAL.items() if marker in source]
+
+
+def _cells(nb: nbformat.NotebookNode) -> list[tuple[str, str]]:
+    return [(cell.cell_type, cell.source) for cell in nb.cells]
+
+
+def test_there_are_notebooks() -> None:
+    assert SCRIPTS, f"no notebooks in {NOTEBOOK_DIR}"
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.stem)
+def test_notebook_runs(script: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    text = script.read_text(encoding="utf-8")
+    for module in _needs(text):
+        pytest.importorskip(module, exc_type=ImportError)  # missing or not loadable, as cranectl.verify sees it
+    monkeypatch.setenv("MPLBACKEND", "Agg")  # inherited by the kernel
+    nb = jupytext.reads(text, fmt="py:percent")
+    client = NotebookClient(
+        nb,
+        timeout=300,
+        kernel_name="python3",
+        resources={"metadata": {"path": str(NOTEBOOK_DIR)}},
+    )
+    client.execute()  # raises CellExecutionError, with the failing cell and traceback, on any error
+    errors = [out for cell in nb.cells for out in cell.get("outputs", []) if out.get("output_type") == "error"]
+    assert not errors
+
+
+@pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.stem)
+def test_ipynb_is_in_sync_and_has_no_outputs(script: Path) -> None:
+    paired = script.with_suffix(".ipynb")
+    assert paired.exists(), f"missing {paired.name}: run jupytext --to ipynb {script.name}"
+    stored = nbformat.read(paired, as_version=4)
+    expected = jupytext.read(script)
+    assert _cells(stored) == _cells(expected), f"{paired.name} is out of date: run jupytext --to ipynb {script.name}"
+    for cell in stored.cells:
+        if cell.cell_type == "code":
+            assert cell.outputs == [], f"{paired.name} stores outputs; regenerate it with jupytext --to ipynb"
+            assert cell.execution_count is None, f"{paired.name} stores execution counts"
