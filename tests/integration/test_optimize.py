@@ -56,10 +56,17 @@ def test_optimize_command_on_the_reference_case(tmp_path: Path, reference_proble
     assert (out / "fig10_load_path.png").stat().st_size > 10_000
 
 
-# The rope cannot get 6 m longer (the load hangs 2 m above the ground): it gets 6 m shorter. T = 12 s leaves
-# 0.5-1.6 m whatever the spline (measured; 13 s: 0.48 m): the drive limits leave no sway-free slew that short.
+# Rope 6 m longer: the load hangs into a pit (ground 6 m lower, load still 2 m above it); its 8.9 s pendulum
+# needs a richer spline (14 coefficients leave 0.21 m, 20 leave 0.2 mm: measured). T = 12 s leaves 0.5-1.6 m
+# whatever the spline (14-26 coefficients; 13 s: 0.48 m): the drive limits leave no sway-free slew that short.
 @pytest.mark.parametrize(
-    "change", [{"load__mass": 2000.0}, {"initial__load_height": 8.0}, {"manoeuvre__duration": 14.0}], ids=str
+    "change",
+    [
+        {"load__mass": 2000.0},
+        {"environment__ground_height": -6.0, "optimization__n_coefficients": 20},
+        {"manoeuvre__duration": 14.0},
+    ],
+    ids=["load 2000 kg", "rope 6 m longer", "T 14 s"],
 )
 def test_changed_cases_reach_the_same_bound(reference_problem: Problem, change: dict) -> None:
     result = optimize_slew(with_values(reference_problem, **change))
