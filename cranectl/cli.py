@@ -364,7 +364,7 @@ def _run_optimize(args: argparse.Namespace) -> int:
     sway, t_slew = result.metrics.residual_sway_m, problem.manoeuvre.duration * (1 + 1e-6)
     print(
         f"Ipopt: {nlp.status} in {nlp.iterations} iterations ({nlp.solve_s:.1f} s; build {result.build_s:.1f} s)\n"
-        f"residual sway: optimised {1000 * sway:.2f} mm (NLP predicted {1000 * nlp.predicted_sway_m:.2f} mm); "
+        f"residual sway: optimised {1000 * sway:.3g} mm (NLP predicted {1000 * nlp.predicted_sway_m:.2g} mm); "
         + ", ".join(
             f"{k} {1000 * v['residual_sway_m']:.0f} mm"
             + ("" if v["duration_s"] <= t_slew else f" (in {v['duration_s']:.2f} s)")
