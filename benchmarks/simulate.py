@@ -35,7 +35,7 @@ from scipy.integrate import solve_ivp
 from cranectl import compiled
 from cranectl import simulate as simulate_module
 from cranectl.crane import Crane, build_crane, manoeuvre_drives
-from cranectl.problem import load_default_problem
+from cranectl.problem import Problem, load_default_problem
 from cranectl.simulate import DriveSet, SimulationOptions, simulate
 
 T_END = 120.0
@@ -139,6 +139,7 @@ def main() -> None:
     parser.add_argument("--ivp-method", default="LSODA", help="LSODA, BDF or Radau")
     parser.add_argument("--no-jacobian", action="store_true", help="solve_ivp without a Jacobian")
     parser.add_argument("--no-vm-rk4", action="store_true", help="skip RK4 in the VM (~40 s a run)")
+    parser.add_argument("--exudyn", action="store_true", help="also time the Exudyn model once (~55 s)")
     args = parser.parse_args()
     repeats = 1 if args.quick else args.repeats
     if repeats < 1:
@@ -204,6 +205,28 @@ def main() -> None:
     print(
         f"\nratios (medians, this run): RK4 / CVODES = {rk4.median_s / cvodes.median_s:.2f}, "
         f"{ivp.name} / CVODES = {ivp.median_s / cvodes.median_s:.2f}"
+    )
+    if args.exudyn:
+        _exudyn_timing(problem, crane, drives, cvodes)
+
+
+def _exudyn_timing(problem: Problem, crane: Crane, drives: DriveSet, cvodes: Timing) -> None:
+    """One run of the independent Exudyn model: wall time and its load-path difference from cranectl's CVODES."""
+    from cranectl.verify.exudyn_model import ExudynOptions, simulate_exudyn
+
+    options = ExudynOptions()
+    t0 = time.perf_counter()
+    run = simulate_exudyn(problem, drives, crane.static.l0, crane.static.l_u0, T_END, options)
+    wall = time.perf_counter() - t0
+    t_c = np.linspace(0.0, T_END, cvodes.load.shape[0])
+    load_e = np.column_stack([np.interp(t_c, run.result.t, c) for c in np.asarray(run.result.outputs["load"]).T])
+    diff = np.linalg.norm(load_e - cvodes.load, axis=1)
+    during = t_c <= problem.manoeuvre.duration
+    print(
+        f"\nExudyn ({run.n_coordinates} coordinates, generalised-alpha h = {options.step:g} s), one run: "
+        f"{wall:.1f} s in all = {wall / cvodes.median_s:.0f}x CVODES (C); load path vs cranectl CVODES: "
+        f"max {diff[during].max():.2e} m during the slew, {diff.max():.2e} m over 120 s (the models differ, "
+        "and their 0.02 % period difference drifts the phase: see docs/verification.md)"
     )
 
 

@@ -219,7 +219,8 @@ def transcribe_slew(
     index_c = slice(0, n_c)
     index_states = idx[n_c : n_c + nx * (big_n + 1)].reshape(big_n + 1, nx)
     inner_idx = idx[n_c + nx * (big_n + 1) :].reshape(big_n, inner, nx)
-    index_nodes = np.concatenate([index_states[:-1, None, :], inner_idx], axis=1)  # (N, d + 1, 2n) node states
+    # index_nodes (N, d + 1, 2n): the states at each interval's start and at its d collocation points
+    index_nodes = np.concatenate([index_states[:-1, None, :], inner_idx], axis=1)
     if radau:
         index_nodes = np.concatenate([index_nodes, index_states[1:, None, :]], axis=1)
 
@@ -229,7 +230,7 @@ def transcribe_slew(
     point_par = ca.vertcat(p_mx, duration, alpha_w, l0, par[n_p + 4 :])
 
     # Every node quantity is linear in w: node states by selection, the tau-derivative of the collocation
-    # polynomial by C, the drive and its tau-derivative by the spline basis: z_k = E_k w, y = K w
+    # polynomial by C, the drive and its tau-derivative by the spline basis: z_k = E_k w; the slopes of q: K w
     tau_points = (np.arange(big_n)[:, None] + tau_j[None, :]) / big_n
     b0 = spline.basis(tau_points.ravel(), 0)
     b1 = spline.basis(tau_points.ravel(), 1)
