@@ -22,11 +22,12 @@ import numpy as np
 from cranectl import __version__
 from cranectl.baselines import baseline_drives
 from cranectl.crane import Crane, build_crane, manoeuvre_drives
-from cranectl.drives import InfeasibleProfileError, ProfileError, read_profile_csv, write_profile_csv
+from cranectl.drives import InfeasibleProfileError, ProfileError
 from cranectl.metrics import compute_metrics
 from cranectl.optimize import IpoptOptions, OptimizationError, optimize_slew
 from cranectl.plotting import plot_figures
 from cranectl.problem import OPTIMIZATION_MODELS, Problem, ProblemError, default_problem_path, load_problem
+from cranectl.profile_csv import read_profile_csv, write_profile_csv
 from cranectl.results import atomic_output_dir, write_json, write_trajectory_csv
 from cranectl.simulate import METHODS, DriveSet, SimulationOptions, simulate
 from cranectl.statics import StaticsError

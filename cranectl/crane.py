@@ -9,11 +9,12 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from cranectl.drives import Cycloidal, Drive, Hold, SampledDrive, Trapezoid, read_profile_csv
+from cranectl.drives import Cycloidal, Drive, Hold, SampledDrive, Trapezoid
 from cranectl.modal import JibModes, Section, jib_modes
 from cranectl.model import CraneModel, build_model
 from cranectl.params import Structure, structure_of
 from cranectl.problem import Problem
+from cranectl.profile_csv import read_profile_csv
 from cranectl.simulate import DriveSet
 from cranectl.statics import StaticState, static_state
 

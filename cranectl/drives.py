@@ -5,21 +5,18 @@ luffing cylinder (m). Every drive gives
 
 * ``expr(t)``: a cheap symbolic CasADi expression (value, d/dt) of an SX or MX time ``t``, used
   inside the model's integrators and the collocation NLP;
-* ``evaluate(t)``: numpy value, first and second derivative, for plots, limit checks and CSV.
+* ``evaluate(t)``: numpy value, first and second derivative, for plots, limit checks (`cranectl.limits`)
+  and profile tables (`cranectl.profile_csv`).
 
 Outside its active interval a profile holds its end values with zero derivatives.
 """
 
 from __future__ import annotations
 
-import csv
 import math
-import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from pathlib import Path
 from typing import Literal, Protocol, TypeAlias, runtime_checkable
 
 import casadi as ca
@@ -35,13 +32,9 @@ __all__ = [
     "Drive",
     "Hold",
     "InfeasibleProfileError",
-    "LimitReport",
     "ProfileError",
     "SampledDrive",
     "Trapezoid",
-    "check_limits",
-    "read_profile_csv",
-    "write_profile_csv",
 ]
 
 # Relative slack for comparisons against limits, so that a profile designed exactly at a limit is
@@ -585,160 +578,3 @@ class SampledDrive:
     def end_time(self) -> float:
         """Last sample time (s)."""
         return self.t[-1]
-
-
-# ---------------------------------------------------------------------------------------------
-# CSV
-# ---------------------------------------------------------------------------------------------
-
-
-def read_profile_csv(path: str | os.PathLike[str], column: str = "phi_w") -> SampledDrive:
-    """Read a drive profile from a CSV file with a header row.
-
-    Columns ``t`` (s) and ``column`` (rad or m) are required, ``<column>_dot`` (per s) is used
-    if present; other columns are ignored. Raises `ProfileError` naming file, line and column.
-    """
-    p = Path(path)
-    rate_col = f"{column}_dot"
-    try:
-        handle = p.open(newline="", encoding="utf-8")
-    except FileNotFoundError:
-        raise ProfileError(f"{p}: file not found; check the path") from None
-    except OSError as exc:
-        raise ProfileError(f"{p}: cannot open ({exc.strerror}); check the path") from None
-    with handle:
-        reader = csv.reader(handle)
-        header = next(reader, None)
-        if header is None:
-            raise ProfileError(f"{p}: file is empty; write a header line such as 't,{column}'")
-        names = [h.strip() for h in header]
-        for needed in ("t", column):
-            if needed not in names:
-                raise ProfileError(
-                    f"{p}: line 1: no column '{needed}' in the header {names}; "
-                    f"the file needs columns 't' and '{column}'"
-                )
-        wanted = ["t", column] + ([rate_col] if rate_col in names else [])
-        index = {name: names.index(name) for name in wanted}
-        data: dict[str, list[float]] = {name: [] for name in wanted}
-        lines: list[int] = []
-        for row in reader:
-            if not any(cell.strip() for cell in row):
-                continue
-            line = reader.line_num
-            for name in wanted:
-                j = index[name]
-                if j >= len(row) or not row[j].strip():
-                    raise ProfileError(
-                        f"{p}: line {line}, column '{name}': missing value; fill every cell of the needed columns"
-                    )
-                cell = row[j].strip()
-                try:
-                    x = float(cell)
-                except ValueError:
-                    raise ProfileError(
-                        f"{p}: line {line}, column '{name}': {cell!r} is not a number; "
-                        "write a decimal number such as 0.25"
-                    ) from None
-                if not math.isfinite(x):
-                    raise ProfileError(
-                        f"{p}: line {line}, column '{name}': {cell!r} is not finite; replace it by a finite number"
-                    )
-                data[name].append(x)
-            lines.append(line)
-    if len(lines) < 2:
-        raise ProfileError(f"{p}: {len(lines)} data row(s); a profile needs at least 2 rows below the header")
-    t = np.asarray(data["t"])
-    bad = np.nonzero(np.diff(t) <= 0)[0]
-    if bad.size:
-        i = int(bad[0])
-        raise ProfileError(
-            f"{p}: line {lines[i + 1]}, column 't': t = {t[i + 1]!r} does not exceed "
-            f"t = {t[i]!r} on line {lines[i]}; times must be strictly increasing"
-        )
-    rate = tuple(data[rate_col]) if rate_col in data else None
-    return SampledDrive(t=tuple(data["t"]), value=tuple(data[column]), rate=rate)
-
-
-def write_profile_csv(path: str | os.PathLike[str], drive: Drive, t: ArrayLike, column: str = "phi_w") -> None:
-    """Write ``t`` (s) and the drive's value, rate and acceleration to a CSV file atomically.
-
-    Columns: t, <column>, <column>_dot, <column>_ddot; full precision, so that
-    `read_profile_csv` reproduces the samples exactly.
-    """
-    tt = np.asarray(t, dtype=float).ravel()
-    if tt.size < 2 or not np.all(np.isfinite(tt)) or np.any(np.diff(tt) <= 0):
-        raise ValueError("write_profile_csv needs at least 2 finite, strictly increasing times")
-    value, d1, d2 = (np.broadcast_to(a, tt.shape) for a in drive.evaluate(tt))
-    p = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=p.parent if str(p.parent) else ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as handle:
-            writer = csv.writer(handle)
-            writer.writerow(["t", column, f"{column}_dot", f"{column}_ddot"])
-            for row in zip(tt, value, d1, d2, strict=True):
-                writer.writerow([repr(float(x)) for x in row])
-        os.replace(tmp, p)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-# ---------------------------------------------------------------------------------------------
-# limits
-# ---------------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class LimitReport:
-    """Peaks of |speed|, |acceleration|, |jerk| (per s, s^2, s^3) and the limits they exceed."""
-
-    peak_speed: float
-    peak_acceleration: float
-    peak_jerk: float
-    ok: bool
-    violations: tuple[str, ...]
-
-
-def check_limits(
-    drive: Drive,
-    t_end: float,
-    max_speed: float,
-    max_acceleration: float,
-    max_jerk: float | None = None,
-    dt: float = 1e-3,
-) -> LimitReport:
-    """Sample the drive on [0, ``t_end``] (s) every ~``dt`` (s) and compare with its limits.
-
-    The jerk is the finite difference of the sampled acceleration, so an acceleration jump shows
-    as a jerk of about jump / dt.
-    """
-    _check_positive("t_end", t_end)
-    _check_positive("dt", dt)
-    _check_positive("max_speed", max_speed)
-    _check_positive("max_acceleration", max_acceleration)
-    if max_jerk is not None:
-        _check_positive("max_jerk", max_jerk)
-    n = max(math.ceil(t_end / dt), 1) + 1
-    t = np.linspace(0.0, t_end, n)
-    _, d1, d2 = drive.evaluate(t)
-    d1, d2 = np.broadcast_to(d1, t.shape), np.broadcast_to(d2, t.shape)
-    jerk = np.abs(np.diff(d2)) / np.diff(t)
-    checks = [
-        ("speed", np.abs(d1), t, max_speed),
-        ("acceleration", np.abs(d2), t, max_acceleration),
-    ]
-    if max_jerk is not None:
-        checks.append(("jerk", jerk, 0.5 * (t[1:] + t[:-1]), max_jerk))
-    violations = []
-    for name, mag, times, limit in checks:
-        k = int(np.argmax(mag))
-        if mag[k] > limit * (1.0 + _REL_TOL):
-            violations.append(f"peak {name} {mag[k]:.6g} exceeds the limit {limit:.6g} at t = {times[k]:.6g} s")
-    return LimitReport(
-        peak_speed=float(np.max(np.abs(d1))),
-        peak_acceleration=float(np.max(np.abs(d2))),
-        peak_jerk=float(np.max(jerk)),
-        ok=not violations,
-        violations=tuple(violations),
-    )

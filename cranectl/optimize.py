@@ -24,7 +24,8 @@ from scipy.interpolate import CubicSpline
 from cranectl.collocation import CollocationOptions, SlewTranscription, SplineSpec, transcribe_slew
 from cranectl.compiled import compiled_point_functions
 from cranectl.crane import Crane, build_crane, manoeuvre_drives
-from cranectl.drives import BSplineDrive, Cycloidal, Drive, InfeasibleProfileError, check_limits
+from cranectl.drives import BSplineDrive, Cycloidal, Drive, InfeasibleProfileError
+from cranectl.limits import check_limits
 from cranectl.metrics import Metrics, compute_metrics
 from cranectl.model import CraneModel
 from cranectl.problem import Problem, with_values
@@ -372,8 +373,10 @@ def optimize_slew(
     opt, man, lim = problem.optimization, problem.manoeuvre, problem.limits
     _check_request(man.slew_angle, man.duration, lim.max_speed, lim.max_acceleration)  # before any build
     choice = model_choice or opt.model
-    nlp_crane = build_crane(nlp_problem(problem, choice))
-    full = crane if crane is not None else (nlp_crane if choice == "full" else build_crane(problem))
+    inner = nlp_problem(problem, choice)
+    full = crane if crane is not None else build_crane(problem)
+    # the full model's crane serves the NLP too; only the reduced NLP needs a crane of its own (modes, statics)
+    nlp_crane = full if inner is problem else build_crane(inner)
     spline = SplineSpec(opt.n_coefficients, opt.spline_degree)
     colloc = CollocationOptions(intervals=opt.intervals, degree=opt.collocation_degree)
     ipopt = ipopt or IpoptOptions(max_iter=opt.max_iter)

@@ -39,7 +39,8 @@ from matplotlib.figure import Figure
 
 from cranectl.baselines import baseline_drives
 from cranectl.crane import Crane, build_crane, manoeuvre_drives
-from cranectl.drives import Trapezoid, check_limits
+from cranectl.drives import Trapezoid
+from cranectl.limits import check_limits
 from cranectl.metrics import compute_metrics
 from cranectl.optimize import IpoptOptions, optimize_slew
 from cranectl.plotting import figure

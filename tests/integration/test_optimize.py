@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from cranectl.cli import main
-from cranectl.drives import BSplineDrive, check_limits
+from cranectl.drives import BSplineDrive
+from cranectl.limits import check_limits
 from cranectl.optimize import optimize_slew
 from cranectl.problem import Problem, default_problem_path, with_values
 

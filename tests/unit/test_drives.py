@@ -20,10 +20,9 @@ from cranectl.drives import (
     ProfileError,
     SampledDrive,
     Trapezoid,
-    check_limits,
-    read_profile_csv,
-    write_profile_csv,
 )
+from cranectl.limits import check_limits
+from cranectl.profile_csv import read_profile_csv, write_profile_csv
 from cranectl.shaping import ShapedDrive, zvd
 
 RNG = np.random.default_rng(20240203)

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from cranectl.drives import Drive, InfeasibleProfileError, Trapezoid, check_limits
+from cranectl.drives import Drive, InfeasibleProfileError, Trapezoid
+from cranectl.limits import check_limits
 from cranectl.shaping import (
     ShapedDrive,
     Shaper,
