@@ -9,16 +9,26 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from cranectl.drives import Cycloidal, Drive, Hold, SampledDrive, Trapezoid
+from cranectl.drives import Cycloidal, CycloidalSegments, Drive, Hold, SampledDrive, Trapezoid
 from cranectl.modal import JibModes, Section, jib_modes
 from cranectl.model import CraneModel, build_model
 from cranectl.params import Structure, structure_of
-from cranectl.problem import Problem
+from cranectl.problem import Problem, ProblemError
 from cranectl.profile_csv import read_profile_csv
 from cranectl.simulate import DriveSet
 from cranectl.statics import StaticState, static_state
 
-__all__ = ["Crane", "build_crane", "manoeuvre_drives", "model_for", "problem_modes", "shifted"]
+__all__ = [
+    "Crane",
+    "build_crane",
+    "check_slew_only",
+    "hoist_drive",
+    "luff_drive",
+    "manoeuvre_drives",
+    "model_for",
+    "problem_modes",
+    "shifted",
+]
 
 
 @dataclass(frozen=True)
@@ -84,21 +94,62 @@ def shifted(drive: Drive, offset: float) -> Drive:
     return drive if offset == 0 else _Shifted(drive, offset)
 
 
+def hoist_drive(problem: Problem) -> Drive:
+    """The commanded drum angle alpha_w(t) of the problem's [[hoisting]] segments, rad (0 in the static state).
+
+    The model's unstretched working length of the rope is l_u = l_u0 - r_d alpha (no reeving factor: `rope.drum`
+    to the tip and down to the load is one fall), so paying out ``rope_change`` metres turns the commanded drum
+    angle by -rope_change / r_d. At the same rope force the drum drive's deflection alpha - alpha_w is the same
+    before and after a segment, so the drum itself turns by the same angle once the motion has settled.
+    """
+    segments = problem.hoisting
+    if not segments:
+        return Hold(0.0)
+    r_d = problem.hoist.drum_radius
+    return CycloidalSegments(
+        amplitudes=tuple(-s.rope_change / r_d for s in segments),
+        durations=tuple(s.duration for s in segments),
+        t0=tuple(s.start for s in segments),
+    )
+
+
+def luff_drive(problem: Problem) -> Drive:
+    """The change of the commanded cylinder length from l0 of the problem's [[luffing]] segments, m."""
+    segments = problem.luffing
+    if not segments:
+        return Hold(0.0)
+    return CycloidalSegments(
+        amplitudes=tuple(s.stroke for s in segments),
+        durations=tuple(s.duration for s in segments),
+        t0=tuple(s.start for s in segments),
+    )
+
+
 def manoeuvre_drives(problem: Problem, profile: Drive | None = None) -> DriveSet:
-    """The drive functions of a problem's manoeuvre.
+    """The drive functions of a problem's manoeuvre: the slew, and the hoisting and luffing segments.
 
     Parameters
     ----------
     problem : Problem
     profile : Drive, optional
-        A slewing profile phi_w(t) to use instead of the manoeuvre's own (absolute angle, rad).
+        A slewing profile phi_w(t) to use instead of the manoeuvre's own (absolute angle, rad; absolute time, s:
+        it is not delayed by ``manoeuvre.start``).
+
+    Returns
+    -------
+    DriveSet
+        ``slew`` from ``[manoeuvre]`` (started at ``manoeuvre.start``), ``hoist`` and ``luff`` the sums of the
+        ``[[hoisting]]`` and ``[[luffing]]`` segments (`hoist_drive`, `luff_drive`), ``slew_end`` the end of the
+        slew; ``DriveSet.end`` is the end of all three motions.
     """
     man, phi0 = problem.manoeuvre, problem.initial.slewing_angle
+    nominal_end = man.duration  # a given profile runs from t = 0
     if profile is None:
+        nominal_end = man.end
         if man.profile == "hold":
             profile = Hold(phi0)
         elif man.profile == "cycloidal":
-            profile = Cycloidal(amplitude=man.slew_angle, duration=man.duration, start=phi0)
+            profile = Cycloidal(amplitude=man.slew_angle, duration=man.duration, start=phi0, t0=man.start)
         elif man.profile == "trapezoid":
             profile = Trapezoid(
                 amplitude=man.slew_angle,
@@ -106,6 +157,7 @@ def manoeuvre_drives(problem: Problem, profile: Drive | None = None) -> DriveSet
                 max_speed=problem.limits.max_speed,
                 max_acceleration=problem.limits.max_acceleration,
                 start=phi0,
+                t0=man.start,
             )
         elif man.profile == "csv":
             if man.csv is None:
@@ -114,5 +166,38 @@ def manoeuvre_drives(problem: Problem, profile: Drive | None = None) -> DriveSet
         else:  # pragma: no cover - the loader rejects other names
             raise ValueError(f"unknown profile {man.profile!r}")
     # a profile that needs longer than T (a shaped baseline under tight limits) ends the slew at its own end
-    slew_end = profile.end_time if isinstance(profile, SampledDrive) else max(man.duration, profile.end_time)
-    return DriveSet(slew=profile, slew_end=slew_end)
+    slew_end = profile.end_time if isinstance(profile, SampledDrive) else max(nominal_end, profile.end_time)
+    return DriveSet(slew=profile, hoist=hoist_drive(problem), luff=luff_drive(problem), slew_end=slew_end)
+
+
+def check_slew_only(problem: Problem) -> None:
+    """Reject a problem whose manoeuvre is more than a slew started at t = 0 (for the slewing optimiser).
+
+    The optimiser's NLP, its baselines and its outputs place the slew on [0, T] with the hoist and the luffing
+    cylinder holding still; a delayed slew or hoisting/luffing segments would be silently ignored there.
+
+    Raises
+    ------
+    ProblemError
+        (a ValueError) naming the problem file and the first key at fault: ``manoeuvre.start`` when it is not 0,
+        else ``hoisting`` or ``luffing`` when the problem has such segments.
+    """
+    source = str(problem.source) if problem.source is not None else "<dict>"
+    hint = "the slewing optimisation plans a slew alone, from t = 0 with the hoist and the luffing cylinder at rest"
+    if problem.manoeuvre.start != 0.0:
+        raise ProblemError(
+            source,
+            "manoeuvre.start",
+            f"must be 0 to optimise the slew (got {problem.manoeuvre.start:g} s): {hint}; remove the key "
+            "(cranectl simulate runs the problem as it is)",
+        )
+    for name in ("hoisting", "luffing"):
+        n = len(getattr(problem, name))
+        if n:
+            raise ProblemError(
+                source,
+                name,
+                f"the problem has {n} [[{name}]] segment{'s' if n > 1 else ''}, which the slewing optimisation "
+                f"cannot take into account: {hint}; remove them to optimise (cranectl simulate runs the problem "
+                "as it is)",
+            )

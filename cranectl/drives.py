@@ -29,6 +29,7 @@ Symbolic: TypeAlias = "ca.SX | ca.MX"
 __all__ = [
     "BSplineDrive",
     "Cycloidal",
+    "CycloidalSegments",
     "Drive",
     "Hold",
     "InfeasibleProfileError",
@@ -222,6 +223,65 @@ class Cycloidal:
     def end_time(self) -> float:
         """End of the move, t0 + duration (s)."""
         return self.t0 + self.duration
+
+
+@dataclass(frozen=True)
+class CycloidalSegments:
+    """Sum of cycloidal moves, each by ``amplitudes[i]`` (rad or m) in ``durations[i]`` (s) from ``t0[i]`` (s).
+
+    q(t) = start + sum_i A_i (s_i - sin(2 pi s_i) / (2 pi)),  s_i = (t - t0_i) / T_i clipped to [0, 1]:
+    a drive that makes several separate moves (a hoist that lifts, waits and lowers). Each move has zero speed
+    and acceleration at both of its ends, so the sum is C^2 wherever the moves do not overlap (overlapping moves
+    are allowed and simply add). With no moves it holds ``start``.
+    """
+
+    amplitudes: tuple[float, ...]
+    durations: tuple[float, ...]
+    t0: tuple[float, ...]
+    start: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("amplitudes", "durations", "t0"):
+            object.__setattr__(self, name, _as_float_tuple(getattr(self, name), f"CycloidalSegments.{name}"))
+        n = len(self.amplitudes)
+        if len(self.durations) != n or len(self.t0) != n:
+            raise ValueError(
+                f"CycloidalSegments needs equally long amplitudes, durations and t0, got {n}, "
+                f"{len(self.durations)}, {len(self.t0)}"
+            )
+        for i, dur in enumerate(self.durations):
+            _check_positive(f"CycloidalSegments.durations[{i}]", dur)
+        _check_finite("CycloidalSegments.start", self.start)
+
+    @cached_property
+    def moves(self) -> tuple[Cycloidal, ...]:
+        """The single moves (each from 0), in the given order."""
+        return tuple(
+            Cycloidal(amplitude=a, duration=d, t0=t0)
+            for a, d, t0 in zip(self.amplitudes, self.durations, self.t0, strict=True)
+        )
+
+    def expr(self, t: Symbolic) -> tuple[Symbolic, Symbolic]:
+        """Symbolic (value, d/dt): the sum of the moves' clipped cycloids (no branches)."""
+        value, deriv = 0.0 * t + self.start, 0.0 * t
+        for move in self.moves:
+            v, d = move.expr(t)
+            value, deriv = value + v, deriv + d
+        return value, deriv
+
+    def evaluate(self, t: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Numeric (value, 1st, 2nd derivative) with the shape of ``t``."""
+        zero = np.zeros_like(np.asarray(t, dtype=float))
+        value, d1, d2 = zero + self.start, zero.copy(), zero.copy()
+        for move in self.moves:
+            v, a, b = move.evaluate(t)
+            value, d1, d2 = value + v, d1 + a, d2 + b
+        return value, d1, d2
+
+    @property
+    def end_time(self) -> float:
+        """End of the last move (s); 0 without moves."""
+        return max((m.end_time for m in self.moves), default=0.0)
 
 
 @dataclass(frozen=True)

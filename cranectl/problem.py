@@ -18,6 +18,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
@@ -28,11 +30,13 @@ __all__ = [
     "Cylinder",
     "Environment",
     "Hoist",
+    "HoistingSegment",
     "Initial",
     "Jib",
     "JibSection",
     "Limits",
     "Load",
+    "LuffingSegment",
     "Manoeuvre",
     "ModelOptions",
     "OptimizationOptions",
@@ -54,6 +58,8 @@ __all__ = [
 Vec3 = tuple[float, float, float]
 
 PROFILES = ("hold", "cycloidal", "trapezoid", "csv")
+# Profiles of a [[hoisting]] or [[luffing]] segment (a key of its own so that more can come).
+SEGMENT_PROFILES = ("cycloidal",)
 METHODS = ("rk4", "cvodes")
 # Most output samples of one simulation (each holds the state, 2n floats, and the outputs), and most RK4 steps
 # per output interval (one interval is unrolled into one compiled Function); `cranectl.simulate` enforces both.
@@ -377,9 +383,11 @@ class Manoeuvre:
     duration : float
         Duration T of the motion, s.
     t_end : float
-        End of the simulated time, s (>= duration).
+        End of the simulated time, s (>= start + duration and >= the end of every hoisting or luffing segment).
     csv : Path or None
         Absolute path of the profile table when ``profile == "csv"``, else None.
+    start : float
+        Start of the slewing motion, s (>= 0; 0 for a ``"csv"`` profile, whose table holds its own times).
     """
 
     profile: str
@@ -387,25 +395,95 @@ class Manoeuvre:
     duration: float
     t_end: float
     csv: Path | None
+    start: float = 0.0
+
+    @property
+    def end(self) -> float:
+        """End of the slewing motion, start + duration (s)."""
+        return self.start + self.duration
+
+
+@dataclass(frozen=True)
+class HoistingSegment:
+    """One motion of the hoist (table ``[[hoisting]]``).
+
+    Attributes
+    ----------
+    rope_change : float
+        Change of the rope length the drum pays out, m: positive pays rope out (lowers the load), negative winds
+        it in (hoists the load up). The commanded drum angle changes by -rope_change / hoist.drum_radius.
+    start : float
+        Start of the motion, s (>= 0).
+    duration : float
+        Its duration, s (> 0).
+    profile : str
+        Shape of the motion; ``"cycloidal"`` (the only one so far).
+    """
+
+    rope_change: float
+    start: float
+    duration: float
+    profile: str = "cycloidal"
+
+    @property
+    def end(self) -> float:
+        """End of the motion, start + duration (s)."""
+        return self.start + self.duration
+
+
+@dataclass(frozen=True)
+class LuffingSegment:
+    """One motion of the luffing cylinder (table ``[[luffing]]``).
+
+    Attributes
+    ----------
+    stroke : float
+        Change of the commanded cylinder length l, m: positive extends the cylinder (raises the jib).
+    start : float
+        Start of the motion, s (>= 0).
+    duration : float
+        Its duration, s (> 0).
+    profile : str
+        Shape of the motion; ``"cycloidal"`` (the only one so far).
+    """
+
+    stroke: float
+    start: float
+    duration: float
+    profile: str = "cycloidal"
+
+    @property
+    def end(self) -> float:
+        """End of the motion, start + duration (s)."""
+        return self.start + self.duration
 
 
 @dataclass(frozen=True)
 class Limits:
-    """Slewing drive limits.
+    """Drive limits: the slewing drive's, and optionally the hoist's and the luffing cylinder's.
 
     Attributes
     ----------
     max_speed : float
-        rad/s.
+        Slewing speed limit, rad/s.
     max_acceleration : float
-        rad/s^2.
+        Slewing acceleration limit, rad/s^2.
     max_jerk : float or None
-        rad/s^3; None when unlimited.
+        Slewing jerk limit, rad/s^3; None when unlimited.
+    max_hoist_speed, max_hoist_acceleration : float or None
+        Limits of the rope speed (m/s) and acceleration (m/s^2) of every hoisting segment; None when unlimited.
+    max_luff_speed, max_luff_acceleration : float or None
+        Limits of the cylinder's stroke speed (m/s) and acceleration (m/s^2) of every luffing segment; None when
+        unlimited.
     """
 
     max_speed: float
     max_acceleration: float
     max_jerk: float | None = None
+    max_hoist_speed: float | None = None
+    max_hoist_acceleration: float | None = None
+    max_luff_speed: float | None = None
+    max_luff_acceleration: float | None = None
 
 
 @dataclass(frozen=True)
@@ -494,8 +572,12 @@ class Problem:
     ----------
     name, description : str
         From ``[meta]``.
-    environment ... simulation
+    environment ... optimization
         One dataclass per TOML table.
+    hoisting : tuple of HoistingSegment
+        The ``[[hoisting]]`` segments in time order (empty: the drum holds its angle).
+    luffing : tuple of LuffingSegment
+        The ``[[luffing]]`` segments in time order (empty: the cylinder holds its length l0).
     source : Path or None
         The file it was loaded from (not compared by ``==``).
     """
@@ -518,7 +600,14 @@ class Problem:
     model: ModelOptions
     simulation: SimulationOptions
     optimization: OptimizationOptions = field(default_factory=OptimizationOptions)
+    hoisting: tuple[HoistingSegment, ...] = ()
+    luffing: tuple[LuffingSegment, ...] = ()
     source: Path | None = field(default=None, compare=False)
+
+    @property
+    def motion_end(self) -> float:
+        """End of the last motion of the slewing drive, the hoist or the luffing cylinder, s."""
+        return max([self.manoeuvre.end] + [s.end for s in (*self.hoisting, *self.luffing)])
 
 
 # --------------------------------------------------------------------------------------------
@@ -567,8 +656,19 @@ _SCHEMA: dict[str, tuple[str, ...]] = {
     "hoist": ("drum_radius", "drum_inertia", "stiffness", "damping"),
     "load": ("mass",),
     "initial": (*_angle_keys("luffing_angle"), "load_height", *_angle_keys("slewing_angle")),
-    "manoeuvre": ("profile", *_angle_keys("slew_angle"), "duration", "t_end", "csv"),
-    "limits": ("max_speed", "max_acceleration", "max_jerk"),
+    "manoeuvre": ("profile", *_angle_keys("slew_angle"), "start", "duration", "t_end", "csv"),
+    "limits": (
+        "max_speed",
+        "max_acceleration",
+        "max_jerk",
+        "max_hoist_speed",
+        "max_hoist_acceleration",
+        "max_luff_speed",
+        "max_luff_acceleration",
+    ),
+    # arrays of tables: the keys of one segment
+    "hoisting": ("rope_change", "start", "duration", "profile"),
+    "luffing": ("stroke", "start", "duration", "profile"),
     "model": ("modes_y", "modes_z", "fem_elements"),
     "simulation": ("method", "step", "rtol", "atol", "output_step"),
     "optimization": (
@@ -583,6 +683,11 @@ _SCHEMA: dict[str, tuple[str, ...]] = {
 }
 _SECTION_KEYS: tuple[str, ...] = ("x_start", "x_end", "mass_per_length", "I_y", "I_z")
 _OPTIONAL_TABLES = frozenset({"simulation", "optimization"})
+# Top-level arrays of tables [[name]], each optional (absent: no segments): name -> (change key, unit, meaning).
+_SEGMENT_ARRAYS: dict[str, tuple[str, str]] = {
+    "hoisting": ("rope_change", "rope length paid out"),
+    "luffing": ("stroke", "commanded cylinder length"),
+}
 # Angle fields per table: with_values accepts the bare field name as radians.
 _ANGLES: dict[str, tuple[str, ...]] = {
     "initial": ("luffing_angle", "slewing_angle"),
@@ -1044,10 +1149,16 @@ def _manoeuvre(t: _Table, base_dir: Path | None) -> Manoeuvre:
     slew, used = _angle(t, "slew_angle")
     if slew == 0.0 and profile != "hold":
         raise t.error(used, f'must be nonzero for profile "{profile}" (use profile = "hold")')
+    start = _number(t, "start", "s", default=0.0, ge=0.0)
+    if start != 0.0 and profile == "csv":
+        raise t.error("start", 'must be 0 with profile = "csv": the table\'s column t holds the times of the slew')
     duration = _number(t, "duration", "s", gt=0.0)
     t_end = _number(t, "t_end", "s")
-    if t_end < duration:
-        raise t.error("t_end", f"must be >= manoeuvre.duration = {_fmt(duration)} s (got {_fmt(t_end)} s)")
+    if t_end < start + duration:
+        what = f"manoeuvre.duration = {_fmt(duration)} s"
+        if start != 0.0:
+            what = f"the end of the slew, manoeuvre.start + manoeuvre.duration = {_fmt(start + duration)} s"
+        raise t.error("t_end", f"must be >= {what} (got {_fmt(t_end)} s)")
     csv: Path | None = None
     if profile == "csv":
         if "csv" not in t.data:
@@ -1058,7 +1169,7 @@ def _manoeuvre(t: _Table, base_dir: Path | None) -> Manoeuvre:
         csv = p.resolve()
     elif "csv" in t.data:
         raise t.error("csv", f'only allowed with profile = "csv" (profile is "{profile}")')
-    return Manoeuvre(profile=profile, slew_angle=slew, duration=duration, t_end=t_end, csv=csv)
+    return Manoeuvre(profile=profile, slew_angle=slew, duration=duration, t_end=t_end, csv=csv, start=start)
 
 
 def _limits(t: _Table) -> Limits:
@@ -1066,7 +1177,84 @@ def _limits(t: _Table) -> Limits:
         max_speed=_number(t, "max_speed", "rad/s", gt=0.0),
         max_acceleration=_number(t, "max_acceleration", "rad/s^2", gt=0.0),
         max_jerk=_optional_number(t, "max_jerk", "rad/s^3", gt=0.0),
+        max_hoist_speed=_optional_number(t, "max_hoist_speed", "m/s", gt=0.0),
+        max_hoist_acceleration=_optional_number(t, "max_hoist_acceleration", "m/s^2", gt=0.0),
+        max_luff_speed=_optional_number(t, "max_luff_speed", "m/s", gt=0.0),
+        max_luff_acceleration=_optional_number(t, "max_luff_acceleration", "m/s^2", gt=0.0),
     )
+
+
+def _segments(data: Mapping[str, Any], name: str, source: str) -> list[tuple[_Table, float, float, float, str]]:
+    """Read the array of tables [[name]]: per segment (table, change, start, duration, profile), in time order.
+
+    The segments must be listed in time order and must not overlap: one drive makes one move at a time, and a
+    listing in time order is what a reader of the file expects.
+    """
+    if name not in data:
+        return []
+    raw = data[name]
+    change_key, meaning = _SEGMENT_ARRAYS[name]
+    if isinstance(raw, (str, bytes, Mapping)) or not isinstance(raw, Sequence):
+        raise ProblemError(source, name, f"must be an array of [[{name}]] tables (got {_describe(raw)})")
+    out: list[tuple[_Table, float, float, float, str]] = []
+    for i, item in enumerate(raw):
+        seg = _open(item, f"{name}[{i}]", source, _SCHEMA[name], f"[[{name}]]")
+        change = _number(seg, change_key, "m")
+        if change == 0.0:
+            raise seg.error(change_key, f"must be nonzero: the change of the {meaning} (remove a segment without one)")
+        start = _number(seg, "start", "s", ge=0.0)
+        duration = _number(seg, "duration", "s", gt=0.0)
+        profile = _string(seg, "profile", default=SEGMENT_PROFILES[0], choices=SEGMENT_PROFILES)
+        if out:
+            prev_end = out[-1][2] + out[-1][3]
+            if start < prev_end * (1.0 - 1e-12):
+                raise seg.error(
+                    "start",
+                    f"overlaps {name}[{i - 1}], which ends at start + duration = {_fmt(prev_end)} s; a segment must "
+                    f"start at or after the end of the one before it (segments in time order; got {_fmt(start)} s)",
+                )
+        out.append((seg, change, start, duration, profile))
+    return out
+
+
+def _check_segment_limits(
+    segments: Sequence[tuple[_Table, float, float, float, str]],
+    change_key: str,
+    limits: Limits,
+    speed_name: str,
+    acceleration_name: str,
+) -> None:
+    """Each cycloidal segment's peak speed 2 |A| / T and acceleration 2 pi |A| / T^2 within the limits."""
+    v_max, a_max = getattr(limits, speed_name), getattr(limits, acceleration_name)
+    for seg, change, _, duration, _ in segments:
+        amp = abs(change)
+        if v_max is not None and 2.0 * amp / duration > v_max * (1.0 + 1e-9):
+            shortest = 2.0 * amp / v_max
+            raise seg.error(
+                "duration",
+                f"the cycloidal move of {change_key} = {_fmt(change)} m in {_fmt(duration)} s peaks at "
+                f"{_fmt(2.0 * amp / duration)} m/s, more than limits.{speed_name} = {_fmt(v_max)} m/s; the shortest "
+                f"duration that fits is {_fmt(shortest)} s (or give a smaller {change_key})",
+            )
+        if a_max is not None and 2.0 * math.pi * amp / duration**2 > a_max * (1.0 + 1e-9):
+            shortest = math.sqrt(2.0 * math.pi * amp / a_max)
+            raise seg.error(
+                "duration",
+                f"the cycloidal move of {change_key} = {_fmt(change)} m in {_fmt(duration)} s peaks at "
+                f"{_fmt(2.0 * math.pi * amp / duration**2)} m/s^2, more than limits.{acceleration_name} = "
+                f"{_fmt(a_max)} m/s^2; the shortest duration that fits is {_fmt(shortest)} s (or give a smaller "
+                f"{change_key})",
+            )
+
+
+def _check_segments_end(segments: Sequence[tuple[_Table, float, float, float, str]], t_end: float) -> None:
+    for seg, _, start, duration, _ in segments:
+        if start + duration > t_end * (1.0 + 1e-12):
+            raise seg.error(
+                "duration",
+                f"the segment ends at start + duration = {_fmt(start + duration)} s, after the end of the simulation "
+                f"manoeuvre.t_end = {_fmt(t_end)} s; shorten it or raise manoeuvre.t_end",
+            )
 
 
 def _model(t: _Table) -> ModelOptions:
@@ -1130,8 +1318,21 @@ def _check_cylinder_pivots(p: Problem, source: str) -> None:
         )
 
 
+def _rigid_cylinder_length(p: Problem, psi: float | np.ndarray) -> float | np.ndarray:
+    """|AB| of the rigid crane at the luffing angle psi (rad), m: B on the jib rotated about the hinge O3."""
+    c, s = np.cos(psi), np.sin(psi)
+    bx, _, bz = p.cylinder.pivot_jib
+    hx, _, hz = p.jib.hinge
+    ax, _, az = p.cylinder.pivot_upper
+    return np.hypot(hx + bx * c - bz * s - ax, hz + bx * s + bz * c - az)
+
+
+def _rigid_tip_z(p: Problem) -> float:
+    return p.chassis.com_height + p.upper.origin[2] + p.jib.hinge[2] + p.jib.length * math.sin(p.initial.luffing_angle)
+
+
 def _check_tip_above_load(p: Problem, source: str) -> None:
-    tip_z = p.chassis.com_height + p.upper.origin[2] + p.jib.hinge[2] + p.jib.length * math.sin(p.initial.luffing_angle)
+    tip_z = _rigid_tip_z(p)
     load_z = p.environment.ground_height + p.initial.load_height
     if not tip_z > load_z + _TIP_CLEARANCE:
         raise ProblemError(
@@ -1142,6 +1343,39 @@ def _check_tip_above_load(p: Problem, source: str) -> None:
             f"{_TIP_CLEARANCE} m above the load (Z = {load_z:.3f} m); lower the load, raise the "
             "luffing angle or lengthen the jib",
         )
+
+
+def _check_hoisting_below_tip(p: Problem, segments: Sequence[tuple[_Table, float, float, float, str]]) -> None:
+    """Winding rope in must not pull the load up to the tip (the model has no stop there: the rope's working
+    length would vanish); rigid estimate at the initial luffing angle, with the clearance of [initial]."""
+    room = _rigid_tip_z(p) - _TIP_CLEARANCE - (p.environment.ground_height + p.initial.load_height)
+    total = 0.0
+    for seg, change, *_ in segments:
+        total += change
+        if -total > room:
+            raise seg.error(
+                "rope_change",
+                f"winds the load up by {_fmt(-total)} m in all (the sum of rope_change up to here), to less than "
+                f"{_TIP_CLEARANCE} m below the jib tip (rigid estimate at the initial luffing angle: {_fmt(room)} m "
+                "of room above the initial load height); wind in less rope",
+            )
+
+
+def _check_luffing_range(p: Problem, segments: Sequence[tuple[_Table, float, float, float, str]]) -> None:
+    """The commanded cylinder length must stay within the lengths |AB| of luffing angles 0..90 deg (rigid)."""
+    lengths = _rigid_cylinder_length(p, np.radians(np.linspace(0.0, 90.0, 901)))
+    lo, hi = float(np.min(lengths)), float(np.max(lengths))
+    l_start = float(_rigid_cylinder_length(p, p.initial.luffing_angle))
+    total = 0.0
+    for seg, change, *_ in segments:
+        total += change
+        if not lo < l_start + total < hi:
+            raise seg.error(
+                "stroke",
+                f"takes the cylinder to |AB| = {_fmt(l_start + total)} m (initial {_fmt(l_start)} m plus the sum of "
+                f"stroke up to here, {_fmt(total)} m), outside {_fmt(lo)} .. {_fmt(hi)} m, the lengths of luffing "
+                "angles 0 .. 90 deg (rigid estimate); give a smaller stroke",
+            )
 
 
 def _check_rope_strain(p: Problem, source: str) -> None:
@@ -1220,6 +1454,8 @@ def problem_from_dict(data: Mapping[str, Any], source: str = "<dict>", base_dir:
         return _open(data[name], name, source, _SCHEMA[name], f"[{name}]")
 
     meta = table("meta")
+    hoisting = _segments(data, "hoisting", source)
+    luffing = _segments(data, "luffing", source)
     problem = Problem(
         name=_string(meta, "name", nonempty=True),
         description=_string(meta, "description", default=""),
@@ -1239,10 +1475,24 @@ def problem_from_dict(data: Mapping[str, Any], source: str = "<dict>", base_dir:
         model=_model(table("model")),
         simulation=_simulation(table("simulation")),
         optimization=_optimization(table("optimization")),
+        hoisting=tuple(
+            HoistingSegment(rope_change=change, start=start, duration=duration, profile=profile)
+            for _, change, start, duration, profile in hoisting
+        ),
+        luffing=tuple(
+            LuffingSegment(stroke=change, start=start, duration=duration, profile=profile)
+            for _, change, start, duration, profile in luffing
+        ),
     )
     _check_cylinder_pivots(problem, source)
     _check_tip_above_load(problem, source)
     _check_rope_strain(problem, source)
+    _check_hoisting_below_tip(problem, hoisting)
+    _check_luffing_range(problem, luffing)
+    _check_segments_end(hoisting, problem.manoeuvre.t_end)
+    _check_segments_end(luffing, problem.manoeuvre.t_end)
+    _check_segment_limits(hoisting, "rope_change", problem.limits, "max_hoist_speed", "max_hoist_acceleration")
+    _check_segment_limits(luffing, "stroke", problem.limits, "max_luff_speed", "max_luff_acceleration")
     _check_simulation_size(problem, source)
     return problem
 
@@ -1293,13 +1543,15 @@ def load_default_problem() -> Problem:
 def problem_to_dict(problem: Problem) -> dict[str, Any]:
     """The inverse of :func:`problem_from_dict`: tables of plain values, angles as ``*_rad``.
 
-    Defaults are written explicitly; ``limits.max_jerk`` is omitted when None and
-    ``manoeuvre.csv`` when there is no table. ``problem_from_dict(problem_to_dict(p)) == p``.
+    Defaults are written explicitly; the optional limits (``limits.max_jerk``, ``max_hoist_*``,
+    ``max_luff_*``) are omitted when None, ``manoeuvre.csv`` when there is no table, and ``hoisting`` and
+    ``luffing`` (arrays of segment tables) when there are no segments. ``problem_from_dict(problem_to_dict(p)) == p``.
     """
     p = problem
     manoeuvre: dict[str, Any] = {
         "profile": p.manoeuvre.profile,
         "slew_angle_rad": p.manoeuvre.slew_angle,
+        "start": p.manoeuvre.start,
         "duration": p.manoeuvre.duration,
         "t_end": p.manoeuvre.t_end,
     }
@@ -1309,8 +1561,25 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
         "max_speed": p.limits.max_speed,
         "max_acceleration": p.limits.max_acceleration,
     }
-    if p.limits.max_jerk is not None:
-        limits["max_jerk"] = p.limits.max_jerk
+    for name in (
+        "max_jerk",
+        "max_hoist_speed",
+        "max_hoist_acceleration",
+        "max_luff_speed",
+        "max_luff_acceleration",
+    ):
+        if getattr(p.limits, name) is not None:
+            limits[name] = getattr(p.limits, name)
+    motions: dict[str, Any] = {}
+    if p.hoisting:
+        motions["hoisting"] = [
+            {"rope_change": s.rope_change, "start": s.start, "duration": s.duration, "profile": s.profile}
+            for s in p.hoisting
+        ]
+    if p.luffing:
+        motions["luffing"] = [
+            {"stroke": s.stroke, "start": s.start, "duration": s.duration, "profile": s.profile} for s in p.luffing
+        ]
     return {
         "meta": {"name": p.name, "description": p.description},
         "environment": {
@@ -1409,6 +1678,7 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
             "jerk_weight": p.optimization.jerk_weight,
             "max_iter": p.optimization.max_iter,
         },
+        **motions,
     }
 
 
@@ -1418,9 +1688,23 @@ def _apply_change(data: dict[str, Any], dunder: str, value: object, source: str)
     section = parts[0]
     if section not in _SCHEMA:
         raise ProblemError(source, dotted, f"unknown table {section!r} (allowed: {', '.join(_SCHEMA)})")
-    table: dict[str, Any] = data.setdefault(section, {})
-    allowed: Sequence[str] = _SCHEMA[section]
     rest = parts[1:]
+    table: dict[str, Any]
+    allowed: Sequence[str]
+    if section in _SEGMENT_ARRAYS:  # hoisting__<i>__<key>: a key of an existing segment
+        segments = data.get(section, [])
+        if len(rest) != 2 or not rest[0].isdigit() or int(rest[0]) >= len(segments):
+            raise ProblemError(
+                source,
+                dotted,
+                f"no such segment; use {section}__<i>__<key> with 0 <= i < {len(segments)} (the problem has "
+                f"{len(segments)} [[{section}]] segments)",
+            )
+        dotted = f"{section}[{rest[0]}].{rest[1]}"
+        table, allowed, rest = segments[int(rest[0])], _SCHEMA[section], rest[1:]
+    else:
+        table = data.setdefault(section, {})
+        allowed = _SCHEMA[section]
     if section == "jib" and len(rest) == 3 and rest[0] == "sections":
         sections = table["sections"]
         if not rest[1].isdigit() or int(rest[1]) >= len(sections):
@@ -1454,7 +1738,8 @@ def with_values(problem: Problem, **changes: Any) -> Problem:
 
     Keys are ``<table>__<key>`` (``load__mass=2000.0``, ``manoeuvre__duration=12.0``,
     ``initial__luffing_angle_deg=45.0``; a bare angle name such as ``manoeuvre__slew_angle``
-    means radians) or ``jib__sections__<i>__<key>``. ``None`` removes a key (its default).
+    means radians), ``jib__sections__<i>__<key>``, or ``hoisting__<i>__<key>`` and ``luffing__<i>__<key>``
+    for a key of an existing segment (``hoisting__0__rope_change=-3.0``). ``None`` removes a key (its default).
 
     Raises
     ------

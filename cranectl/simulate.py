@@ -24,6 +24,7 @@ from scipy.optimize import brentq
 
 from cranectl.compiled import compile_functions, compiled_model, with_ode_jacobian
 from cranectl.contact import (
+    AIR,
     EVENT_NAMES,
     V_STOP,
     WATCHED,
@@ -101,8 +102,19 @@ class DriveSet:
     slew_end: float | None = None
 
     @property
+    def motion_end(self) -> float:
+        """End of all motions, s: the latest of the slew's end and the hoist's and the luffing cylinder's end_time.
+
+        The residual motion is measured after it (`SimulationResult.slew_end` holds it); for a slew alone (hoist and
+        luff held) it is the slew's end T.
+        """
+        slew_end = self.slew.end_time if self.slew_end is None else self.slew_end
+        return max(slew_end, self.hoist.end_time, self.luff.end_time)
+
+    @property
     def end(self) -> float:
-        return self.slew.end_time if self.slew_end is None else self.slew_end
+        """`motion_end` (s): the end of the slew, or later when the hoist or the luffing cylinder moves longer."""
+        return self.motion_end
 
     def expr(self, t: ca.MX, l0: float) -> ca.MX:
         """Symbolic inputs u(t) (6)."""
@@ -285,9 +297,17 @@ class _Stepper:
         return ca.Function("rk4_step_h", [x, t, h, p], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
 
 
+def _crosses(name: str, before: float, after: float) -> bool:
+    # A touchdown that left the load in the air (the rope pulls harder than its weight) puts it exactly on the
+    # ground, touchdown value 0: sinking from there is a new touchdown too, or the load would fall through.
+    return before > 0 >= after or (name == "touchdown" and before == 0 > after)
+
+
 def _watched_crossing(values_prev: np.ndarray, values: np.ndarray, mode: int) -> list[str]:
     return [
-        name for name in WATCHED[mode] if values_prev[EVENT_NAMES.index(name)] > 0 >= values[EVENT_NAMES.index(name)]
+        name
+        for name in WATCHED[mode]
+        if _crosses(name, values_prev[EVENT_NAMES.index(name)], values[EVENT_NAMES.index(name)])
     ]
 
 
@@ -453,6 +473,21 @@ def simulate(
                         model.coords.load,
                     )
                     events.extend(more)
+                elif mode == AIR and name == "touchdown":
+                    mode, states[i + 1], more = _air_interval(
+                        stepper,
+                        contact,
+                        drives,
+                        static.l0,
+                        x_new,
+                        t_ev,
+                        t_grid[i + 1],
+                        p,
+                        z_g,
+                        n,
+                        model.coords.load,
+                    )
+                    events.extend(more)
                 else:
                     states[i + 1] = stepper.span(mode, x_new, t_ev, t_grid[i + 1], p)
             except RuntimeError as err:
@@ -517,6 +552,7 @@ def _switch(
 
 
 SLIDE_HORIZON = 0.5  # s: longest chunk of a sliding load, so a stop is never far from a check
+_LANDING_SAMPLES = 32  # sub-samples of a step that starts on the ground, to bracket the next landing
 
 
 def _slide_samples(contact: ContactFunctions, x: np.ndarray, u: np.ndarray, p: np.ndarray, dt: float) -> int:
@@ -565,6 +601,43 @@ def _slide_interval(
             switches.append(ContactEvent(t=t_ev, before=mode, after=new_mode))
         mode, t = new_mode, t_ev
     raise RuntimeError("too many sliding sub-steps in one output interval")
+
+
+def _air_interval(
+    stepper: _Stepper,
+    contact: ContactFunctions,
+    drives: DriveSet,
+    l0: float,
+    x: np.ndarray,
+    t: float,
+    t_next: float,
+    p: np.ndarray,
+    z_g: float,
+    n: int,
+    load: slice,
+) -> tuple[int, np.ndarray, list[ContactEvent]]:
+    """Advance a load that touched down but stays in the air (the rope pulls it up) to the next grid time.
+
+    It starts exactly on the ground, so it may land again before the next grid time, where the sample-wise watch
+    of the main loop would no longer see a crossing: each landing inside the interval is located and applied.
+    """
+    mode, switches = AIR, []
+    for _ in range(1000):
+        x_next = stepper.span(mode, x, t, t_next, p)
+        if mode != AIR:
+            return mode, x_next, switches
+        ev = np.array(contact.events(x, drives.evaluate(np.array([t]), l0)[0], p)).ravel()
+        ev_next = np.array(contact.events(x_next, drives.evaluate(np.array([t_next]), l0)[0], p)).ravel()
+        if not _watched_crossing(ev, ev_next, mode):
+            return mode, x_next, switches
+        t_ev, x_ev = _locate(stepper, contact, drives, l0, mode, "touchdown", x, t, t_next - t, p)
+        new_mode, x = _switch(contact, drives, l0, p, mode, "touchdown", t_ev, x_ev, z_g, n, load)
+        if new_mode != mode:
+            switches.append(ContactEvent(t=t_ev, before=mode, after=new_mode))
+        mode, t = new_mode, t_ev
+        if t >= t_next - 1e-12 * max(1.0, t_next):
+            return mode, x, switches
+    raise RuntimeError("too many landings in one output interval")
 
 
 def _failure(err: RuntimeError, t: float) -> tuple[str, str]:
@@ -619,11 +692,26 @@ def _locate(
         return h00 * x0 + h10 * dt * f0 + h01 * x1 + h11 * dt * f1
 
     g0, g1 = value_at(t0, x0), value_at(t0 + dt, x1)
-    if not g0 > 0 >= g1:
+    lo = 0.0
+    if name == "touchdown" and g0 == 0 > g1:
+        # from the ground: the load rises a little and comes down again inside the step; bracket that landing by
+        # the first sub-sample above the ground (or land it at once if it never leaves)
+        lo = next(
+            (s for s in np.linspace(0.0, 1.0, _LANDING_SAMPLES + 1)[1:-1] if value_at(t0 + s * dt, hermite(s)) > 0),
+            None,
+        )
+        if lo is None:
+            s_land = 1.0 / _LANDING_SAMPLES
+            return t0 + s_land * dt, stepper.span(mode, x0, t0, t0 + s_land * dt, p)
+        x_lo = stepper.span(mode, x0, t0, t0 + lo * dt, p)
+        g0 = value_at(t0 + lo * dt, x_lo)
+        if not g0 > 0:
+            return t0 + lo * dt, x_lo
+    elif not g0 > 0 >= g1:
         return t0 + dt, x1
-    s = brentq(lambda s: value_at(t0 + s * dt, hermite(s)), 0.0, 1.0, xtol=1e-12)
+    s = brentq(lambda s: value_at(t0 + s * dt, hermite(s)), lo, 1.0, xtol=1e-12)
     # Secant refinement on exactly integrated states, bracketed by [a, b]
-    a, ga, b, gb = 0.0, g0, 1.0, g1
+    a, ga, b, gb = lo, g0, 1.0, g1
     x_s = x1
     for _ in range(8):
         x_s = stepper.span(mode, x0, t0, t0 + s * dt, p)

@@ -14,6 +14,7 @@ from scipy.interpolate import BSpline
 from cranectl.drives import (
     BSplineDrive,
     Cycloidal,
+    CycloidalSegments,
     Drive,
     Hold,
     InfeasibleProfileError,
@@ -47,6 +48,8 @@ def _sample_drives() -> dict[str, Drive]:
         # more intervals than the MX lookup threshold: MX takes the binary-search path
         "sampled_long": SampledDrive(tuple(long_t), tuple(np.cos(long_t)), tuple(-np.sin(long_t))),
         "shaped": ShapedDrive(Cycloidal(1.0, 3.0, t0=0.5), zvd(0.4, 0.05)),
+        # a lift, a pause and a lowering, the last two moves overlapping (they add)
+        "cycloidal_segments": CycloidalSegments((-1.2, 0.5, 0.9), (3.0, 2.0, 4.0), (0.5, 5.0, 6.0), start=0.3),
     }
 
 
@@ -151,6 +154,43 @@ def test_cycloidal_rejects_bad_duration() -> None:
         Cycloidal(1.0, 0.0)
     with pytest.raises(ValueError, match="amplitude"):
         Cycloidal(float("nan"), 1.0)
+
+
+def test_cycloidal_segments_are_the_sum_of_their_moves_from_start() -> None:
+    drive = DRIVES["cycloidal_segments"]
+    assert isinstance(drive, CycloidalSegments)
+    t = np.linspace(-1.0, 12.0, 1301)
+    parts = [
+        Cycloidal(a, d, t0=t0).evaluate(t) for a, d, t0 in zip(drive.amplitudes, drive.durations, drive.t0, strict=True)
+    ]
+    for k in range(3):
+        expected = sum(p[k] for p in parts) + (0.3 if k == 0 else 0.0)
+        np.testing.assert_allclose(drive.evaluate(t)[k], expected, rtol=0, atol=1e-14)
+    # each move's amplitude is reached at its end, the last move ends at 10 s
+    v = drive.evaluate(np.array([0.0, 3.5, 10.0]))[0]
+    np.testing.assert_allclose(v, [0.3, 0.3 - 1.2, 0.3 - 1.2 + 0.5 + 0.9], atol=1e-14)
+    assert drive.end_time == 10.0
+    # one move alone is a Cycloidal
+    one = CycloidalSegments((2.0,), (4.0,), (1.0,), start=-0.5)
+    for a, b in zip(one.evaluate(t), Cycloidal(2.0, 4.0, start=-0.5, t0=1.0).evaluate(t), strict=True):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
+
+
+def test_cycloidal_segments_without_moves_hold_and_bad_input_is_rejected() -> None:
+    empty = CycloidalSegments((), (), (), start=0.7)
+    v, d1, d2 = empty.evaluate(np.array([0.0, 5.0]))
+    np.testing.assert_array_equal(v, 0.7)
+    np.testing.assert_array_equal(d1, 0.0)
+    np.testing.assert_array_equal(d2, 0.0)
+    assert empty.end_time == 0.0
+    f = ca.Function("f", [t := ca.SX.sym("t")], list(empty.expr(t)))
+    assert [float(x) for x in f(3.0)] == [0.7, 0.0]
+    with pytest.raises(ValueError, match="equally long"):
+        CycloidalSegments((1.0, 2.0), (1.0,), (0.0, 2.0))
+    with pytest.raises(ValueError, match=r"durations\[1\]"):
+        CycloidalSegments((1.0, 2.0), (1.0, 0.0), (0.0, 2.0))
+    with pytest.raises(ValueError, match="t0 must be finite"):
+        CycloidalSegments((1.0,), (1.0,), (math.inf,))
 
 
 # --------------------------------------------------------------------------------------------

@@ -1,8 +1,10 @@
 """Property test of the problem loader: every corrupted problem file is rejected cleanly or is valid.
 
-Each example mutates the reference file ``problems/dut0203_slew90.toml`` (one mutation of one class: a
-deleted key, an unknown key, a value of the wrong type, a non-physical number, a wrong angle-unit key,
-non-contiguous jib sections, a TOML syntax error), writes it with the small TOML writer below and loads it.
+Each example mutates the reference file ``problems/dut0203_slew90.toml`` or the working cycle
+``problems/dut0203_working_cycle.toml`` (its [[hoisting]] segments, the slew's start and the hoist and luffing
+limits) with one mutation of one class: a deleted key, an unknown key, a value of the wrong type, a non-physical
+number, a wrong angle-unit key, non-contiguous jib sections, a TOML syntax error; it writes it with the small TOML
+writer below and loads it.
 `load_problem` must raise `ProblemError` naming the file and, where a key is involved, that dotted key, or
 return a valid problem; a valid problem must build a crane or fail with `StaticsError` (it cannot stand).
 Any other exception is a bug and fails the test with its traceback.
@@ -47,6 +49,8 @@ Path_ = tuple[str | int, ...]
 
 BASE_TEXT = default_problem_path().read_text(encoding="utf-8")
 BASE: dict[str, Any] = tomllib.loads(BASE_TEXT)
+CYCLE_TEXT = (default_problem_path().parent / "dut0203_working_cycle.toml").read_text(encoding="utf-8")
+CYCLE: dict[str, Any] = tomllib.loads(CYCLE_TEXT)
 
 # --------------------------------------------------------------------------------------------
 # A small TOML writer (tables, [[jib.sections]], inline tables and arrays, nan/inf, dates)
@@ -168,13 +172,45 @@ def _norm(key: str) -> str:
     return re.sub(r"\[\d+\]", "[]", key)
 
 
-ALL_PATHS: list[Path_] = [p for p, _ in _walk(BASE)]
-NUMERIC_PATHS: list[Path_] = [p for p, v in _walk(BASE) if isinstance(v, (int, float)) and not isinstance(v, bool)]
-TABLES = [k for k, v in BASE.items() if isinstance(v, dict)]
+@dataclass(frozen=True)
+class Base:
+    """A valid problem file the mutations start from: its text, its document and the paths in it."""
+
+    text: str
+    doc: dict[str, Any]
+
+    @property
+    def all_paths(self) -> list[Path_]:
+        return [p for p, _ in _walk(self.doc)]
+
+    @property
+    def numeric_paths(self) -> list[Path_]:
+        return [p for p, v in _walk(self.doc) if isinstance(v, (int, float)) and not isinstance(v, bool)]
+
+    @property
+    def tables(self) -> list[str]:
+        return [k for k, v in self.doc.items() if isinstance(v, dict)]
+
+
+BASES = (Base(BASE_TEXT, BASE), Base(CYCLE_TEXT, CYCLE))
+_bases = st.sampled_from(BASES)
+ALL_PATHS: list[Path_] = [p for b in BASES for p in b.all_paths]
+# Top-level arrays of segment tables (optional, each segment's keys below).
+SEGMENT_ARRAYS = ("hoisting", "luffing")
 # Documented keys absent from the reference file (the loader may name them when they are missing or misused).
 EXTRA_KEYS = {
     "manoeuvre.csv",
+    "manoeuvre.start",
     "limits.max_jerk",
+    "limits.max_hoist_speed",
+    "limits.max_hoist_acceleration",
+    "limits.max_luff_speed",
+    "limits.max_luff_acceleration",
+    "luffing",
+    "luffing[].stroke",
+    "luffing[].start",
+    "luffing[].duration",
+    "luffing[].profile",
     "initial.luffing_angle_rad",
     "initial.slewing_angle_rad",
     "manoeuvre.slew_angle_rad",
@@ -191,6 +227,13 @@ OPTIONAL = {
     "model.fem_elements",
     "simulation",
     "optimization",
+    "manoeuvre.start",
+    "limits.max_hoist_speed",
+    "limits.max_hoist_acceleration",
+    "limits.max_luff_speed",
+    "limits.max_luff_acceleration",
+    "hoisting",
+    "luffing",
 } | {f"{t}.{k}" for t in ("simulation", "optimization") for k in BASE[t]}
 # Numbers that must be > 0, and numbers that must be >= 0 (normalised keys).
 POSITIVE = {
@@ -219,6 +262,11 @@ POSITIVE = {
     "manoeuvre.duration",
     "limits.max_speed",
     "limits.max_acceleration",
+    "limits.max_hoist_speed",
+    "limits.max_hoist_acceleration",
+    "limits.max_luff_speed",
+    "limits.max_luff_acceleration",
+    "hoisting[].duration",
     "simulation.step",
     "simulation.rtol",
     "simulation.atol",
@@ -237,6 +285,8 @@ NON_NEGATIVE = {
     "hoist.drum_inertia",
     "hoist.damping",
     "optimization.jerk_weight",
+    "manoeuvre.start",
+    "hoisting[].start",
 }
 # The loader's plausible range of an SI value: |x| <= 1e15, and >= 1e-15 for a quantity that must be > 0.
 PLAUSIBLE = (1e-15, 1e15)
@@ -301,10 +351,16 @@ _dates = st.one_of(st.dates(), st.datetimes(timezones=st.just(dt.timezone.utc)))
 
 
 def mutate_delete(data: st.DataObject) -> Mutation:
-    doc = copy.deepcopy(BASE)
-    path = data.draw(st.sampled_from(ALL_PATHS), label="path")
+    base = data.draw(_bases, label="base")
+    doc = copy.deepcopy(base.doc)
+    path = data.draw(st.sampled_from(base.all_paths), label="path")
     target = dotted(path)
     _delete(doc, path)
+    if path[0] in SEGMENT_ARRAYS:
+        if len(path) <= 2:  # all segments, or one: the others are still in time order
+            return _written("delete", doc, target, False)
+        required = path[-1] != "profile"  # the profile defaults to "cycloidal"
+        return _written("delete", doc, target, required, {target} if required else set())
     if len(path) <= 2 and isinstance(path[-1], str):  # a table, a key in a table
         required = target not in OPTIONAL
         return _written("delete", doc, target, required, {target} if required else set())
@@ -319,17 +375,24 @@ def mutate_delete(data: st.DataObject) -> Mutation:
 
 
 def mutate_unknown_key(data: st.DataObject) -> Mutation:
-    doc = copy.deepcopy(BASE)
-    where = data.draw(st.sampled_from(["top", "table", "section"]), label="where")
+    base = data.draw(_bases, label="base")
+    doc = copy.deepcopy(base.doc)
+    where = data.draw(st.sampled_from(["top", "table", "section", "segment"]), label="where")
     value = data.draw(_values, label="value")
-    if where == "top":
-        name = data.draw(_names.filter(lambda n: n not in BASE), label="name")
+    if where == "segment":
+        doc = copy.deepcopy(CYCLE)
+        i = data.draw(st.integers(0, len(CYCLE["hoisting"]) - 1), label="segment")
+        name = data.draw(_names.filter(lambda n: n not in CYCLE["hoisting"][0]), label="name")
+        doc["hoisting"][i][name] = value
+        target = f"hoisting[{i}].{name}"
+    elif where == "top":
+        name = data.draw(_names.filter(lambda n: n not in base.doc and n not in SEGMENT_ARRAYS), label="name")
         doc[name] = value if data.draw(st.booleans(), label="as table") else {"x": value}
         target = name
     elif where == "table":
-        table = data.draw(st.sampled_from(TABLES), label="table")
+        table = data.draw(st.sampled_from(base.tables), label="table")
         name = data.draw(
-            _names.filter(lambda n: n not in BASE[table] and f"{table}.{n}" not in EXTRA_KEYS),
+            _names.filter(lambda n: n not in base.doc[table] and f"{table}.{n}" not in EXTRA_KEYS),
             label="name",
         )
         doc[table][name] = value
@@ -343,8 +406,9 @@ def mutate_unknown_key(data: st.DataObject) -> Mutation:
 
 
 def mutate_wrong_type(data: st.DataObject) -> Mutation:
-    doc = copy.deepcopy(BASE)
-    path = data.draw(st.sampled_from(ALL_PATHS), label="path")
+    base = data.draw(_bases, label="base")
+    doc = copy.deepcopy(base.doc)
+    path = data.draw(st.sampled_from(base.all_paths), label="path")
     old = _get(doc, path)
     if isinstance(old, bool):
         raise AssertionError("the reference file has no booleans")
@@ -363,8 +427,9 @@ def mutate_wrong_type(data: st.DataObject) -> Mutation:
 
 
 def mutate_non_physical(data: st.DataObject) -> Mutation:
-    doc = copy.deepcopy(BASE)
-    path = data.draw(st.sampled_from(NUMERIC_PATHS), label="path")
+    base = data.draw(_bases, label="base")
+    doc = copy.deepcopy(base.doc)
+    path = data.draw(st.sampled_from(base.numeric_paths), label="path")
     old = _get(doc, path)
     target = dotted(path)
     if isinstance(old, int):  # counts: small ones, and absurd ones (a C int overflow, a huge mesh)
@@ -458,11 +523,12 @@ def mutate_sections(data: st.DataObject) -> Mutation:
 
 
 def mutate_syntax(data: st.DataObject) -> Mutation:
-    raw = BASE_TEXT.encode("utf-8")
+    text = data.draw(_bases, label="base").text
+    raw = text.encode("utf-8")
     op = data.draw(
         st.sampled_from(["truncate", "insert", "delete bracket", "duplicate line", "colon", "byte"]), label="op"
     )
-    lines = BASE_TEXT.splitlines(keepends=True)
+    lines = text.splitlines(keepends=True)
     if op == "truncate":
         raw = raw[: data.draw(st.integers(0, len(raw) - 1), label="at")]
     elif op == "insert":
