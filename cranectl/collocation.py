@@ -1,18 +1,23 @@
-"""Direct collocation of the crane's slewing motion with a B-spline drive function as the control.
+"""Direct collocation of the crane's working motions with B-spline drive functions as the controls.
 
-Time is normalised, t = T tau with tau in [0, 1], so the slewing time T is a parameter of the NLP and a new T,
-load or rope length re-solves the same NLP. The dynamics enter in implicit form, A_w(q) a = F(q, v, u) at every
-collocation point with a the derivative of the collocation polynomial of v, so no linear solve of A_w appears in
-the NLP. The states at the nodes are the variables (Radau: the last point is the next interval's start).
+Time is normalised, t = T tau with tau in [0, 1]. The motion time T is either a parameter of the NLP (a new T,
+load or rope length re-solves the same NLP) or a variable (time-optimal motion). The dynamics enter in implicit
+form, A_w(q) a = F(q, v, u) at every collocation point with a the derivative of the collocation polynomial of v,
+so no linear solve of A_w appears in the NLP. The states at the nodes are the variables (Radau: the last point
+is the next interval's start). Several scenarios (model parameter sets, e.g. load masses or rope lengths) can
+share one set of drive functions in one NLP: each has its own states, all have the same c and T.
 
 Symbols
 -------
 N, d : collocation intervals and points per interval (Radau or Legendre)
-c (n_c) : B-spline coefficients of phi_w(tau), rad; phi_w' = B'(tau) c / T
+drives : the optimised drives, a subset of slew phi_w (rad), hoist alpha_w (drum angle, rad), luff l (m)
+c_i (n_c) : B-spline coefficients of drive i's change from its start value; y_i' = B'(tau) c_i / T
 X_k = (q, v) : state at the start of interval k; (q_kj, v_kj) at its collocation points
 C (d+1 x d), D (d+1) : derivative and end-value weights of the Lagrange basis on [0, 1]
-P = (p, T, l0, alpha_w, V_ref, s) : NLP parameters: model parameters, slewing time (s), cylinder command (m),
-    drum command (rad), reference energy (J), row scales of the dynamics residual (1/kg, 1/(kg m^2))
+S : number of scenarios; scenario s has parameters (p, phi_w0, alpha_w0, l0, V_ref, s) of its static state
+P = (T, [p, phi_w0, alpha_w0, l0, V_ref, s] per scenario) : NLP parameters: motion time (s; the guess when T
+    is free), model parameters, start commands (rad, rad, m), reference energy (J), row scales of the dynamics
+    residual (1/kg, 1/(kg m^2))
 """
 
 from __future__ import annotations
@@ -27,7 +32,9 @@ from cranectl.drives import BSplineDrive
 from cranectl.model import CraneModel
 
 __all__ = [
+    "DRIVES",
     "CollocationOptions",
+    "NlpForm",
     "PointFunctions",
     "SlewTranscription",
     "SplineSpec",
@@ -36,6 +43,7 @@ __all__ = [
 ]
 
 SCHEMES = ("radau", "legendre")
+DRIVES = ("slew", "hoist", "luff")
 
 
 @dataclass(frozen=True)
@@ -51,6 +59,30 @@ class CollocationOptions:
             raise ValueError(f"collocation scheme must be one of {SCHEMES}, got {self.scheme!r}")
         if self.intervals < 1 or not 1 <= self.degree <= 9:
             raise ValueError("collocation needs intervals >= 1 and 1 <= degree <= 9")
+
+
+@dataclass(frozen=True)
+class NlpForm:
+    """What the NLP optimises: the drives that carry a spline, whether T is a variable, how many scenarios.
+
+    Attributes
+    ----------
+    drives : optimised drives, in the order of `DRIVES`; the others hold their start values
+    free_time : T is a variable (time-optimal motion) instead of a parameter
+    scenarios : parameter sets that share the drive functions (robust profiles); 1 is the nominal NLP
+    """
+
+    drives: tuple[str, ...] = ("slew",)
+    free_time: bool = False
+    scenarios: int = 1
+
+    def __post_init__(self) -> None:
+        unknown = [d for d in self.drives if d not in DRIVES]
+        if unknown or not self.drives or len(set(self.drives)) != len(self.drives):
+            raise ValueError(f"drives must be distinct names out of {DRIVES}, got {self.drives!r}")
+        object.__setattr__(self, "drives", tuple(d for d in DRIVES if d in self.drives))
+        if self.scenarios < 1:
+            raise ValueError(f"an NLP needs at least one scenario, got {self.scenarios}")
 
 
 @dataclass(frozen=True)
@@ -115,24 +147,36 @@ def collocation_weights(degree: int, scheme: str) -> tuple[np.ndarray, np.ndarra
 class PointFunctions:
     """The only nonlinear part of the NLP: the scaled dynamics residual at one collocation point.
 
-    With z = (q, v, v^tau, phi_w, phi_w^tau) (^tau: derivative in the normalised time tau = t / T) and
-    P = (p, T, alpha_w, l0, s), the residual is r = s * (A_w(q) v^tau / T - F(q, v, u)) with
-    u = (phi_w, phi_w^tau / T, alpha_w, 0, l0, 0); s (n) scales each row to acceleration units. Everything else
-    in the NLP is linear in its variables, so these three Functions (or compiled copies with the same
+    With z = (q, v, v^tau, y, y^tau[, T]) (^tau: derivative in the normalised time tau = t / T; y: the changes of
+    the optimised drives from their start values; T only when it is a variable) and
+    P = (p, T, phi_w0, alpha_w0, l0, s), the residual is r = s * (A_w(q) v^tau / T - F(q, v, u)) with
+    u = (phi_w0 + y_slew, y_slew^tau / T, alpha_w0 + y_hoist, y_hoist^tau / T, l0 + y_luff, y_luff^tau / T) (a
+    drive not optimised holds its start value); s (n) scales each row to acceleration units. Everything else in
+    the NLP is linear in its variables (at fixed T), so these three Functions (or compiled copies with the same
     signatures) give its whole Jacobian and Hessian.
     """
 
     residual: ca.Function  # (z, P) -> r
     jacobian: ca.Function  # (z, P) -> dr/dz (n x nz)
     hessian: ca.Function  # (z, P, lam) -> d^2 (lam . r) / dz^2 (nz x nz, symmetric)
+    form: NlpForm = NlpForm()
 
     @staticmethod
-    def of(model: CraneModel) -> PointFunctions:
-        n, n_p = model.coords.n, model.params.size
-        z, par, lam = ca.SX.sym("z", 3 * n + 2), ca.SX.sym("P", n_p + 3 + n), ca.SX.sym("lam", n)
-        p, duration, alpha_w, l0, scale = par[:n_p], par[n_p], par[n_p + 1], par[n_p + 2], par[n_p + 3 :]
+    def of(model: CraneModel, form: NlpForm | None = None) -> PointFunctions:
+        form = form or NlpForm()
+        n, n_p, m = model.coords.n, model.params.size, len(form.drives)
+        nz = 3 * n + 2 * m + int(form.free_time)
+        z, par, lam = ca.SX.sym("z", nz), ca.SX.sym("P", n_p + 4 + n), ca.SX.sym("lam", n)
+        p, scale = par[:n_p], par[n_p + 4 :]
+        duration = z[nz - 1] if form.free_time else par[n_p]
         q, v, a = z[:n], z[n : 2 * n], z[2 * n : 3 * n] / duration
-        u = ca.vertcat(z[3 * n], z[3 * n + 1] / duration, alpha_w, 0, l0, 0)
+        values = [par[n_p + 1], par[n_p + 2], par[n_p + 3]]
+        rates: list[ca.SX] = [ca.SX(0), ca.SX(0), ca.SX(0)]
+        for i, name in enumerate(form.drives):
+            k = DRIVES.index(name)
+            values[k] = values[k] + z[3 * n + i]
+            rates[k] = z[3 * n + m + i] / duration
+        u = ca.vertcat(values[0], rates[0], values[1], rates[1], values[2], rates[2])
         a_w, f_w = model.dynamics(q, v, u, p)
         r = scale * (a_w @ a - f_w)
         hess = ca.hessian(ca.dot(lam, r), z)[0]
@@ -140,44 +184,64 @@ class PointFunctions:
             residual=ca.Function("colloc_residual", [z, par], [r], ["z", "P"], ["r"]),
             jacobian=ca.Function("colloc_jacobian", [z, par], [ca.jacobian(r, z)], ["z", "P"], ["J"]),
             hessian=ca.Function("colloc_hessian", [z, par, lam], [hess], ["z", "P", "lam"], ["H"]),
+            form=form,
         )
 
 
 @dataclass(frozen=True)
 class SlewTranscription:
-    """The NLP of a slewing motion and how to read its variables.
+    """The NLP of a working motion and how to read its variables.
 
     Attributes
     ----------
     nlp : dict with 'x', 'p', 'f', 'g' (MX) for ca.nlpsol
     derivatives : nlpsol options 'jac_g' and 'hess_lag': the exact Jacobian and Hessian assembled from the
         per-point Functions (an order of magnitude cheaper than AD through the whole NLP graph)
-    n_x, n_q : state and coordinate counts; n_c : spline coefficients
+    form : the drives, free or fixed T, the number of scenarios S
+    n_x, n_q : state and coordinate counts; n_c : spline coefficients per drive
     n_w : size of the decision vector; n_g : constraints, of which the first n_eq are equalities (= 0)
-    index_c : slice of the coefficients; index_states : (N+1, 2n) indices of the interval start states
-    index_nodes : (N, d + 1, 2n) indices of the states at each interval's start and collocation points
+    index_drive : per optimised drive, the slice of its coefficients; index_c : the first drive's
+    index_time : index of T when it is a variable, else None
+    index_states : (S, N+1, 2n) indices of the interval start states of each scenario
+    index_nodes : (S, N, d + 1, 2n) indices of the states at each interval's start and collocation points
     tau_points : (N, d) normalised times of the collocation points
-    limit_rows : slices of g holding the speed, acceleration and jerk coefficient bounds
-    n_params : size of the model's p; the NLP's parameters are P = (p, T, l0, alpha_w, V_ref, s)
+    limit_rows : slices of g holding the coefficient bounds, keyed '<drive>_speed', '<drive>_acceleration',
+        'slew_jerk'
+    energy_rows : slice of g holding the residual energies E_s - V_ref_s (J) of the scenarios (free T only)
+    n_params : size of the model's p; block : size of one scenario's block of P (after P's leading T)
     """
 
     nlp: dict
     derivatives: dict
     spline: SplineSpec
     options: CollocationOptions
+    form: NlpForm
     n_x: int
     n_q: int
     n_c: int
     n_w: int
     n_g: int
     n_eq: int
+    index_drive: dict
     index_c: slice
+    index_time: int | None
     index_states: np.ndarray
     index_nodes: np.ndarray
     tau_points: np.ndarray
     limit_rows: dict
+    energy_rows: slice | None
     energy: ca.Function  # (x, u, p) -> E + V, J
     n_params: int
+    block: int
+
+    def parameters(
+        self,
+        duration: float,
+        scenarios: list[tuple[np.ndarray, np.ndarray, float, np.ndarray]],
+    ) -> np.ndarray:
+        """The NLP's P from T (s) and, per scenario, (p, start commands (3), V_ref (J), row scales (n))."""
+        blocks = [np.concatenate([p, start, [v_ref], scale]) for p, start, v_ref, scale in scenarios]
+        return np.concatenate([[duration], *blocks])
 
 
 def transcribe_slew(
@@ -187,123 +251,189 @@ def transcribe_slew(
     jerk_weight: float,
     with_jerk_limit: bool,
     point: PointFunctions | None = None,
+    form: NlpForm | None = None,
 ) -> SlewTranscription:
-    """Transcribe the slewing problem: minimise the mechanical energy above the target static state at T.
+    """Transcribe a working motion: minimise the residual oscillation energy at T, or T itself.
 
-    The objective is E(x_T) + V(x_T, u_T) - V_ref (J) plus jerk_weight * int (d^3 phi_w / dt^3)^2 dt. V_ref is
-    the potential energy of the static state at the final angle, so the objective is the energy of the residual
-    oscillation of the whole crane, measured in the inertial frame.
+    With T fixed the objective is the mean over the scenarios of E(x_T) + V(x_T, u_T) - V_ref (J), plus
+    jerk_weight * sum_i int (d^3 y_i / dt^3)^2 dt. V_ref is the potential energy of the static state at the
+    final commands, so the objective is the energy of the residual oscillation of the whole crane, measured in the
+    inertial frame. With T free the objective is T (s) plus the same regulariser, and each scenario's residual
+    energy is a constraint row (its bound is set at solve time).
 
     Parameters
     ----------
     point : PointFunctions, optional
-        The per-point residual and its derivatives (e.g. compiled); default `PointFunctions.of(model)`.
+        The per-point residual and its derivatives (e.g. compiled) of the same `form`; default
+        `PointFunctions.of(model, form)`.
+    form : NlpForm, optional
+        Default: the slewing drive, T fixed, one scenario.
     """
-    point = point or PointFunctions.of(model)
-    n = model.coords.n
+    form = form or (point.form if point is not None else NlpForm())
+    point = point or PointFunctions.of(model, form)
+    if (point.form.drives, point.form.free_time) != (form.drives, form.free_time):
+        raise ValueError("the point functions were built for another NLP form")
+    n, n_p = model.coords.n, model.params.size
     nx, d, big_n = 2 * n, options.degree, options.intervals
-    n_pts, nz = big_n * d, 3 * n + 2
+    n_pts, n_drv, n_sc = big_n * d, len(form.drives), form.scenarios
+    nz = 3 * n + 2 * n_drv + int(form.free_time)
     n_c = spline.n_coefficients
     tau_j, c_mat, d_vec = collocation_weights(d, options.scheme)
 
-    # Decision vector: c, the interval start states X_k, the states at the collocation points inside each
-    # interval. Radau's last point is the interval's end, so there it is X_{k+1} and no continuity row is needed.
+    # Decision vector: the drives' coefficients, T if free, then per scenario the interval start states X_k and
+    # the states at the collocation points inside each interval. Radau's last point is the interval's end, so
+    # there it is X_{k+1} and no continuity row is needed.
     radau = options.scheme == "radau"
     inner = d - 1 if radau else d
-    w_c = ca.MX.sym("c", n_c)
-    w_x = ca.MX.sym("X", nx, big_n + 1)
-    w_pts = ca.MX.sym("Z", nx, big_n * inner)
-    w = ca.vertcat(w_c, ca.vec(w_x), ca.vec(w_pts))
+    w_c = ca.MX.sym("c", n_c, n_drv)
+    w_t = [ca.MX.sym("T")] if form.free_time else []
+    w_x = [ca.MX.sym(f"X{s}", nx, big_n + 1) for s in range(n_sc)]
+    w_pts = [ca.MX.sym(f"Z{s}", nx, big_n * inner) for s in range(n_sc)]
+    w = ca.vertcat(ca.vec(w_c), *w_t, *[ca.vertcat(ca.vec(x), ca.vec(z)) for x, z in zip(w_x, w_pts, strict=True)])
     n_w = w.numel()
-    idx = np.arange(n_w)
-    index_c = slice(0, n_c)
-    index_states = idx[n_c : n_c + nx * (big_n + 1)].reshape(big_n + 1, nx)
-    inner_idx = idx[n_c + nx * (big_n + 1) :].reshape(big_n, inner, nx)
-    # index_nodes (N, d + 1, 2n): the states at each interval's start and at its d collocation points
-    index_nodes = np.concatenate([index_states[:-1, None, :], inner_idx], axis=1)
+    index_drive = {name: slice(i * n_c, (i + 1) * n_c) for i, name in enumerate(form.drives)}
+    index_time = n_c * n_drv if form.free_time else None
+    first = n_c * n_drv + len(w_t)
+    per_scenario = nx * (big_n + 1) + nx * big_n * inner
+    index_states = np.stack(
+        [first + s * per_scenario + np.arange(nx * (big_n + 1)).reshape(big_n + 1, nx) for s in range(n_sc)]
+    )
+    inner_idx = np.stack(
+        [
+            first + s * per_scenario + nx * (big_n + 1) + np.arange(nx * big_n * inner).reshape(big_n, inner, nx)
+            for s in range(n_sc)
+        ]
+    )
+    # index_nodes (S, N, d + 1, 2n): the states at each interval's start and at its d collocation points
+    index_nodes = np.concatenate([index_states[:, :-1, None, :], inner_idx], axis=2)
     if radau:
-        index_nodes = np.concatenate([index_nodes, index_states[1:, None, :]], axis=1)
+        index_nodes = np.concatenate([index_nodes, index_states[:, 1:, None, :]], axis=2)
 
-    n_p = model.params.size
-    par = ca.MX.sym("P", n_p + 4 + n)
-    p_mx, duration, l0, alpha_w, v_ref = par[:n_p], par[n_p], par[n_p + 1], par[n_p + 2], par[n_p + 3]
-    point_par = ca.vertcat(p_mx, duration, alpha_w, l0, par[n_p + 4 :])
+    block = n_p + 4 + n
+    par = ca.MX.sym("P", 1 + n_sc * block)
+    duration = w_t[0] if form.free_time else par[0]
+    scen = [par[1 + s * block : 1 + (s + 1) * block] for s in range(n_sc)]
+    p_s = [b[:n_p] for b in scen]
+    start_s = [b[n_p : n_p + 3] for b in scen]
+    v_ref_s = [b[n_p + 3] for b in scen]
+    point_par = [ca.vertcat(b[:n_p], par[0], b[n_p : n_p + 3], b[n_p + 4 :]) for b in scen]
 
-    # Every node quantity is linear in w: node states by selection, the tau-derivative of the collocation
-    # polynomial by C, the drive and its tau-derivative by the spline basis: z_k = E_k w; the slopes of q: K w
+    # Every point quantity is linear in w: node states by selection, the tau-derivative of the collocation
+    # polynomial by C, the drives and their tau-derivatives by the spline basis, T by selection: z_k = E_k w;
+    # the slopes of q: K w
     tau_points = (np.arange(big_n)[:, None] + tau_j[None, :]) / big_n
     b0 = spline.basis(tau_points.ravel(), 0)
     b1 = spline.basis(tau_points.ravel(), 1)
-    rows_e: list[np.ndarray] = []
-    cols_e: list[np.ndarray] = []
-    vals_e: list[np.ndarray] = []
-    rows_k: list[np.ndarray] = []
-    cols_k: list[np.ndarray] = []
-    vals_k: list[np.ndarray] = []
-    spline_cols = np.arange(n_c)
-    for k in range(big_n):
-        nodes = index_nodes[k]
-        for j in range(d):
-            pt, row = k * d + j, (k * d + j) * nz
-            rows_e += [row + np.arange(nx), np.full(n_c, row + 3 * n), np.full(n_c, row + 3 * n + 1)]
-            cols_e += [nodes[j + 1], spline_cols, spline_cols]
-            vals_e += [np.ones(nx), b0[pt], b1[pt]]
-            for r in range(d + 1):  # a^tau = N sum_r C_rj v_r ; slope of q: N sum_r C_rj q_r
-                rows_e.append(row + nx + np.arange(n))
-                cols_e.append(nodes[r][n:])
-                vals_e.append(np.full(n, big_n * c_mat[r, j]))
-                rows_k.append(pt * n + np.arange(n))
-                cols_k.append(nodes[r][:n])
-                vals_k.append(np.full(n, big_n * c_mat[r, j]))
-    selection = _sparse(rows_e, cols_e, vals_e, nz * n_pts, n_w)
-    slopes = _sparse(rows_k, cols_k, vals_k, n * n_pts, n_w)
-    v_points = np.concatenate([index_nodes[k, j + 1, n:] for k in range(big_n) for j in range(d)])
-
-    # Linear equations: kinematics q' = v at the points (slope / T - v), and continuity for Legendre
-    g_lin = [ca.mtimes(slopes, w) / duration - w[v_points]]
-    if not radau:
+    selections, slopes_rows, v_points = [], [], []
+    for s in range(n_sc):
+        rows_e: list[np.ndarray] = []
+        cols_e: list[np.ndarray] = []
+        vals_e: list[np.ndarray] = []
+        rows_k: list[np.ndarray] = []
+        cols_k: list[np.ndarray] = []
+        vals_k: list[np.ndarray] = []
         for k in range(big_n):
-            g_lin.append(w_x[:, k + 1] - sum(d_vec[r] * w[index_nodes[k, r]] for r in range(d + 1)))
+            nodes = index_nodes[s, k]
+            for j in range(d):
+                pt, row = k * d + j, (k * d + j) * nz
+                rows_e.append(row + np.arange(nx))
+                cols_e.append(nodes[j + 1])
+                vals_e.append(np.ones(nx))
+                for i in range(n_drv):
+                    cols = np.arange(i * n_c, (i + 1) * n_c)
+                    rows_e += [np.full(n_c, row + 3 * n + i), np.full(n_c, row + 3 * n + n_drv + i)]
+                    cols_e += [cols, cols]
+                    vals_e += [b0[pt], b1[pt]]
+                if index_time is not None:
+                    rows_e.append(np.array([row + nz - 1]))
+                    cols_e.append(np.array([index_time]))
+                    vals_e.append(np.ones(1))
+                for r in range(d + 1):  # a^tau = N sum_r C_rj v_r ; slope of q: N sum_r C_rj q_r
+                    rows_e.append(row + nx + np.arange(n))
+                    cols_e.append(nodes[r][n:])
+                    vals_e.append(np.full(n, big_n * c_mat[r, j]))
+                    rows_k.append(pt * n + np.arange(n))
+                    cols_k.append(nodes[r][:n])
+                    vals_k.append(np.full(n, big_n * c_mat[r, j]))
+        selections.append(_sparse(rows_e, cols_e, vals_e, nz * n_pts, n_w))
+        slopes_rows.append(_sparse(rows_k, cols_k, vals_k, n * n_pts, n_w))
+        v_points += [index_nodes[s, k, j + 1, n:] for k in range(big_n) for j in range(d)]
+    slopes = ca.vertcat(*slopes_rows)
+
+    # Linear equations (at fixed T): kinematics q' = v at the points (slope / T - v), continuity for Legendre
+    g_lin = [ca.mtimes(slopes, w) / duration - w[np.concatenate(v_points)]]
+    if not radau:
+        for s in range(n_sc):
+            for k in range(big_n):
+                g_lin.append(w_x[s][:, k + 1] - sum(d_vec[r] * w[index_nodes[s, k, r]] for r in range(d + 1)))
     g_lin = ca.vertcat(*g_lin)
 
-    # Nonlinear equations: the dynamics at every point
-    z_all = ca.reshape(ca.mtimes(selection, w), nz, n_pts)
-    g_dyn = ca.vec(point.residual.map(n_pts)(z_all, point_par))
+    # Nonlinear equations: the dynamics at every point of every scenario
+    z_all = [ca.reshape(ca.mtimes(e, w), nz, n_pts) for e in selections]
+    g_dyn = ca.vertcat(*[ca.vec(point.residual.map(n_pts)(z, pp)) for z, pp in zip(z_all, point_par, strict=True)])
 
     # Drive limits on the derivative coefficients: they bound the derivative over the whole of [0, T]
-    m1, m2 = spline.derivative_coefficients(1), spline.derivative_coefficients(2)
-    g_lim = [ca.mtimes(ca.DM(m1), w_c) / duration, ca.mtimes(ca.DM(m2), w_c) / duration**2]
-    n_eq = g_lin.numel() + g_dyn.numel()
-    rows, k = {}, n_eq
-    for name, expr in zip(("speed", "acceleration"), g_lim, strict=True):
-        rows[name] = slice(k, k + expr.numel())
-        k += expr.numel()
-    if with_jerk_limit:
-        m3 = spline.derivative_coefficients(3)
-        g_lim.append(ca.mtimes(ca.DM(m3), w_c) / duration**3)
-        rows["jerk"] = slice(k, k + m3.shape[0])
-        k += m3.shape[0]
+    m1, m2 = ca.DM(spline.derivative_coefficients(1)), ca.DM(spline.derivative_coefficients(2))
+    g_lim, rows, k = [], {}, g_lin.numel() + g_dyn.numel()
+    n_eq = k
+    for i, name in enumerate(form.drives):
+        c_i = w_c[:, i]
+        limits = [("speed", ca.mtimes(m1, c_i) / duration), ("acceleration", ca.mtimes(m2, c_i) / duration**2)]
+        if name == "slew" and with_jerk_limit:
+            m3 = ca.DM(spline.derivative_coefficients(3))
+            limits.append(("jerk", ca.mtimes(m3, c_i) / duration**3))
+        for kind, expr in limits:
+            rows[f"{name}_{kind}"] = slice(k, k + expr.numel())
+            g_lim.append(expr)
+            k += expr.numel()
     g_rest = ca.vertcat(*g_lim)
-    g = ca.vertcat(g_lin, g_dyn, g_rest)
 
-    # Objective: residual energy at T (inertial frame) and the jerk regulariser
+    # Residual energy at T per scenario (inertial frame)
     xs_e, us_e, ps_e = ca.SX.sym("x", nx), ca.SX.sym("u", model.n_inputs), ca.SX.sym("p", n_p)
     out = model.outputs(xs_e, us_e, ps_e)
     names = model.outputs.name_out()
     total = out[names.index("kinetic_energy")] + out[names.index("potential_energy")]
     energy = ca.Function("energy", [xs_e, us_e, ps_e], [total], ["x", "u", "p"], ["energy"])
-    u_end = ca.vertcat(w_c[-1], 0, alpha_w, 0, l0, 0)
-    jerk = ca.bilin(ca.DM(spline.jerk_gram()), w_c, w_c) / duration**5
-    f = energy(w_x[:, -1], u_end, p_mx) - v_ref + jerk_weight * jerk
+    residual_energy = []
+    for s in range(n_sc):
+        end = [start_s[s][0], start_s[s][1], start_s[s][2]]
+        for i, name in enumerate(form.drives):
+            end[DRIVES.index(name)] = end[DRIVES.index(name)] + w_c[-1, i]
+        u_end = ca.vertcat(end[0], 0, end[1], 0, end[2], 0)
+        residual_energy.append(energy(w_x[s][:, -1], u_end, p_s[s]) - v_ref_s[s])
+    jerk = sum(ca.bilin(ca.DM(spline.jerk_gram()), w_c[:, i], w_c[:, i]) for i in range(n_drv)) / duration**5
+    if form.free_time:
+        f = duration + jerk_weight * jerk
+        g_energy = ca.vertcat(*residual_energy)
+        energy_rows = slice(k, k + n_sc)
+    else:
+        f = sum(residual_energy) / n_sc + jerk_weight * jerk
+        g_energy = ca.MX(0, 1)
+        energy_rows = None
+    g = ca.vertcat(g_lin, g_dyn, g_rest, g_energy)
 
     # Exact derivatives: the linear parts by AD, the dynamics point by point: J = diag(J_k) E, H = E^T diag(H_k) E
-    jac_blocks = ca.horzsplit(point.jacobian.map(n_pts)(z_all, point_par), nz)
-    jac_g = ca.vertcat(ca.jacobian(g_lin, w), ca.mtimes(ca.diagcat(*jac_blocks), selection), ca.jacobian(g_rest, w))
+    selection = ca.vertcat(*selections)
+    jac_blocks = []
+    for z, pp in zip(z_all, point_par, strict=True):
+        jac_blocks += ca.horzsplit(point.jacobian.map(n_pts)(z, pp), nz)
+    jac_g = ca.vertcat(
+        ca.jacobian(g_lin, w),
+        ca.mtimes(ca.diagcat(*jac_blocks), selection),
+        ca.jacobian(g_rest, w),
+        ca.jacobian(g_energy, w),
+    )
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.numel())
-    lam_dyn = ca.reshape(lam_g[g_lin.numel() : n_eq], n, n_pts)
-    hess_blocks = ca.horzsplit(point.hessian.map(n_pts)(z_all, point_par, lam_dyn), nz)
+    hess_blocks = []
+    n_lin = g_lin.numel()
+    for s, (z, pp) in enumerate(zip(z_all, point_par, strict=True)):
+        lam_dyn = ca.reshape(lam_g[n_lin + s * n * n_pts : n_lin + (s + 1) * n * n_pts], n, n_pts)
+        hess_blocks += ca.horzsplit(point.hessian.map(n_pts)(z, pp, lam_dyn), nz)
     hess_dyn = ca.mtimes(selection.T, ca.mtimes(ca.diagcat(*hess_blocks), selection))
-    hess = ca.triu(lam_f * ca.hessian(f, w)[0] + hess_dyn)
+    lagrangian_rest = lam_f * f
+    if form.free_time:  # T makes the kinematics, the limits and the energies nonlinear
+        lagrangian_rest += ca.dot(lam_g[:n_lin], g_lin) + ca.dot(lam_g[n_eq:], ca.vertcat(g_rest, g_energy))
+    hess = ca.triu(ca.hessian(lagrangian_rest, w)[0] + hess_dyn)
     derivatives = {
         "jac_g": ca.Function("slew_jac_g", [w, par], [g, jac_g], ["x", "p"], ["g", "jac_g_x"]),
         "hess_lag": ca.Function(
@@ -316,17 +446,22 @@ def transcribe_slew(
         derivatives=derivatives,
         spline=spline,
         options=options,
+        form=form,
         n_x=nx,
         n_q=n,
         n_c=n_c,
         n_w=n_w,
         n_g=g.numel(),
         n_eq=n_eq,
-        index_c=index_c,
+        index_drive=index_drive,
+        index_c=index_drive[form.drives[0]],
+        index_time=index_time,
         index_states=index_states,
         index_nodes=index_nodes,
         tau_points=tau_points,
         limit_rows=rows,
+        energy_rows=energy_rows,
         energy=energy,
         n_params=n_p,
+        block=block,
     )

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from cranectl.collocation import PointFunctions
+from cranectl.collocation import NlpForm, PointFunctions
 from cranectl.model import CraneModel
 
 __all__ = [
@@ -252,7 +252,9 @@ def with_ode_jacobian(model: CraneModel) -> CraneModel:
     return replace(model, ode=custom)
 
 
-def compiled_point_functions(model: CraneModel, directory: Path | None = None) -> PointFunctions:
+def compiled_point_functions(
+    model: CraneModel, directory: Path | None = None, form: NlpForm | None = None
+) -> PointFunctions:
     """The collocation NLP's per-point Jacobian and Hessian as compiled C (or the VM ones if that fails).
 
     The residual stays in the VM: it is cheap, and CasADi differentiates it for its own bookkeeping (the
@@ -260,12 +262,13 @@ def compiled_point_functions(model: CraneModel, directory: Path | None = None) -
     and the Hessian (about 420k) are two libraries built side by side by two compiler processes and cached like
     the model's, so only the first optimisation of a structure pays for gcc.
     """
-    point = PointFunctions.of(model)
-    s = model.structure
-    label = f"colloc_f{s.n_feet}_y{s.modes_y}_z{s.modes_z}"
+    point = PointFunctions.of(model, form)
+    s, form = model.structure, point.form
+    drives = "".join(d[0] for d in form.drives) + ("_t" if form.free_time else "")
+    label = f"colloc_f{s.n_feet}_y{s.modes_y}_z{s.modes_z}_{drives}"
     with ThreadPoolExecutor(max_workers=2) as pool:
         first = pool.submit(compile_functions, f"{label}_jac", [point.jacobian], directory)
         second = pool.submit(compile_functions, f"{label}_hess", [point.hessian], directory)
         (jacobian,), _ = first.result()
         (hessian,), _ = second.result()
-    return PointFunctions(residual=point.residual, jacobian=jacobian, hessian=hessian)
+    return PointFunctions(residual=point.residual, jacobian=jacobian, hessian=hessian, form=form)

@@ -21,7 +21,7 @@ from matplotlib.lines import Line2D
 from cranectl.results import atomic_write_bytes
 from cranectl.trajectory import SimulationResult
 
-__all__ = ["FIGURES", "figure", "plot_figures"]
+__all__ = ["FIGURES", "figure", "insensitivity_figure", "plot_figures", "save_png"]
 
 FIGURES: tuple[tuple[str, str], ...] = (
     ("fig08_drive", "Drive function of the slewing motion"),
@@ -218,6 +218,44 @@ def figure(name: str, results: Mapping[str, SimulationResult]) -> Figure:
     return _BUILDERS[name](results)
 
 
+def insensitivity_figure(
+    changes: np.ndarray,
+    sway: Mapping[str, np.ndarray],
+    parameter: str,
+    design_range: tuple[float, float] | None = None,
+) -> Figure:
+    """Residual sway of several profiles over relative changes of a parameter (log scale), e.g. for input shapers.
+
+    Parameters
+    ----------
+    changes : relative changes delta of the parameter, -
+    sway : profile label -> residual sway at each change, m; the first is drawn emphasised
+    parameter : what changed, for the axis label (e.g. "rope length l_GL")
+    design_range : (low, high) relative changes the first profile was designed for, shaded
+    """
+    if not sway:
+        raise ValueError("no curves to plot")
+    fig, (ax,) = _new_figure()
+    if design_range is not None:
+        ax.axvspan(100 * design_range[0], 100 * design_range[1], color="0.9", zorder=0, label="design range")
+    for i, (label, values) in enumerate(sway.items()):
+        ax.semilogy(100 * np.asarray(changes), 1e3 * np.asarray(values), marker="o", label=label, **_style(i))
+    ax.set_xlabel(f"relative change of the {parameter} (%)")
+    ax.set_ylabel("residual sway after the slew (mm)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(loc="best", fontsize="small", framealpha=0.9)
+    fig.suptitle("Insensitivity of the slewing profiles")
+    return fig
+
+
+def save_png(fig: Figure, path: Path, dpi: int = 120) -> Path:
+    """Write a figure as PNG, atomically (a crash leaves no half-written file)."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
+    atomic_write_bytes(Path(path), buffer.getvalue())
+    return Path(path)
+
+
 def plot_figures(
     results: Mapping[str, SimulationResult],
     out_dir: Path,
@@ -245,10 +283,5 @@ def plot_figures(
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     for stem in stems if stems is not None else [name for name, _ in FIGURES]:
-        fig = figure(stem, results)
-        buffer = io.BytesIO()
-        fig.savefig(buffer, format="png", dpi=dpi)
-        path = out_dir / f"{stem}.png"
-        atomic_write_bytes(path, buffer.getvalue())
-        paths.append(path)
+        paths.append(save_png(figure(stem, results), out_dir / f"{stem}.png", dpi))
     return paths

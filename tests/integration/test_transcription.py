@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from cranectl.collocation import CollocationOptions, PointFunctions, SplineSpec, transcribe_slew
+from cranectl.collocation import CollocationOptions, NlpForm, PointFunctions, SplineSpec, transcribe_slew
 from cranectl.compiled import compiled_point_functions
 from cranectl.crane import Crane, build_crane
 from cranectl.optimize import nlp_problem
@@ -15,18 +15,40 @@ from cranectl.problem import Problem
 
 def _parameters(tr, crane: Crane, duration: float) -> np.ndarray:
     s = crane.static
-    return np.concatenate([s.p, [duration, s.l0, s.u[2], 0.0], np.linspace(1e-4, 1e-3, tr.n_q)])
+    blocks = []
+    for k in range(tr.form.scenarios):  # scenarios differ in their parameters (here: the load mass)
+        p = s.p.copy()
+        p[crane.model.params.index("m_L")] *= 1.0 + 0.1 * k
+        blocks.append((p, np.array([s.u[0], s.u[2], s.l0]), 0.1 * k, np.linspace(1e-4, 1e-3, tr.n_q) * (1 + k)))
+    return tr.parameters(duration, blocks)
 
 
-@pytest.mark.parametrize("scheme", ["radau", "legendre"])
-def test_assembled_jacobian_and_hessian_equal_automatic_differentiation(reference_crane: Crane, scheme: str) -> None:
+FORMS = {
+    "radau": ("radau", NlpForm()),
+    "legendre": ("legendre", NlpForm()),
+    "free time, hoist and luff": ("radau", NlpForm(drives=("slew", "hoist", "luff"), free_time=True)),
+    "two scenarios, free time": ("legendre", NlpForm(drives=("slew",), free_time=True, scenarios=2)),
+    "luff only, three scenarios": ("radau", NlpForm(drives=("luff",), scenarios=3)),
+}
+
+
+@pytest.mark.parametrize("case", list(FORMS))
+def test_assembled_jacobian_and_hessian_equal_automatic_differentiation(reference_crane: Crane, case: str) -> None:
+    scheme, form = FORMS[case]
     tr = transcribe_slew(
-        reference_crane.model, SplineSpec(8, 4), CollocationOptions(intervals=3, degree=3, scheme=scheme), 1e-3, True
+        reference_crane.model,
+        SplineSpec(8, 4),
+        CollocationOptions(intervals=3, degree=3, scheme=scheme),
+        1e-3,
+        True,
+        form=form,
     )
     nlp, rng = tr.nlp, np.random.default_rng(7)
     w0 = np.zeros(tr.n_w)
     w0[tr.index_nodes.reshape(-1, tr.n_x)] = np.tile(reference_crane.static.x, (tr.index_nodes[..., 0].size, 1))
     w0 += 1e-2 * rng.normal(size=tr.n_w)
+    if tr.index_time is not None:
+        w0[tr.index_time] = 14.0
     par = _parameters(tr, reference_crane, 15.0)
     lam_f, lam_g = 0.7, rng.normal(size=tr.n_g)
 
@@ -49,7 +71,7 @@ def test_compiled_point_functions_equal_the_vm_ones(reference_problem: Problem) 
     rng = np.random.default_rng(11)
     n, s = crane.model.coords.n, crane.static
     z = np.concatenate([s.x, 1e-2 * rng.normal(size=n + 2)]) + 1e-3 * rng.normal(size=3 * n + 2)
-    par = np.concatenate([s.p, [15.0, s.u[2], s.l0], np.full(n, 1e-4)])
+    par = np.concatenate([s.p, [15.0, s.u[0], s.u[2], s.l0], np.full(n, 1e-4)])
     lam = rng.normal(size=n)
     for ref, fast, args in (
         (vm.jacobian, c.jacobian, (z, par)),
