@@ -13,7 +13,7 @@ from cranectl.drives import Cycloidal, CycloidalSegments, Drive, Hold, SampledDr
 from cranectl.modal import JibModes, Section, jib_modes
 from cranectl.model import CraneModel, build_model
 from cranectl.params import Structure, structure_of
-from cranectl.problem import Problem, ProblemError
+from cranectl.problem import Problem
 from cranectl.profile_csv import read_profile_csv
 from cranectl.simulate import DriveSet
 from cranectl.statics import StaticState, static_state
@@ -21,7 +21,6 @@ from cranectl.statics import StaticState, static_state
 __all__ = [
     "Crane",
     "build_crane",
-    "check_slew_only",
     "hoist_drive",
     "luff_drive",
     "manoeuvre_drives",
@@ -168,36 +167,3 @@ def manoeuvre_drives(problem: Problem, profile: Drive | None = None) -> DriveSet
     # a profile that needs longer than T (a shaped baseline under tight limits) ends the slew at its own end
     slew_end = profile.end_time if isinstance(profile, SampledDrive) else max(nominal_end, profile.end_time)
     return DriveSet(slew=profile, hoist=hoist_drive(problem), luff=luff_drive(problem), slew_end=slew_end)
-
-
-def check_slew_only(problem: Problem) -> None:
-    """Reject a problem whose manoeuvre is more than a slew started at t = 0 (for the slewing optimiser).
-
-    The optimiser's NLP, its baselines and its outputs place the slew on [0, T] with the hoist and the luffing
-    cylinder holding still; a delayed slew or hoisting/luffing segments would be silently ignored there.
-
-    Raises
-    ------
-    ProblemError
-        (a ValueError) naming the problem file and the first key at fault: ``manoeuvre.start`` when it is not 0,
-        else ``hoisting`` or ``luffing`` when the problem has such segments.
-    """
-    source = str(problem.source) if problem.source is not None else "<dict>"
-    hint = "the slewing optimisation plans a slew alone, from t = 0 with the hoist and the luffing cylinder at rest"
-    if problem.manoeuvre.start != 0.0:
-        raise ProblemError(
-            source,
-            "manoeuvre.start",
-            f"must be 0 to optimise the slew (got {problem.manoeuvre.start:g} s): {hint}; remove the key "
-            "(cranectl simulate runs the problem as it is)",
-        )
-    for name in ("hoisting", "luffing"):
-        n = len(getattr(problem, name))
-        if n:
-            raise ProblemError(
-                source,
-                name,
-                f"the problem has {n} [[{name}]] segment{'s' if n > 1 else ''}, which the slewing optimisation "
-                f"cannot take into account: {hint}; remove them to optimise (cranectl simulate runs the problem "
-                "as it is)",
-            )

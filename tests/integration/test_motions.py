@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cranectl.crane import Crane, build_crane, check_slew_only, manoeuvre_drives
+from cranectl.crane import Crane, build_crane, manoeuvre_drives
 from cranectl.metrics import compute_metrics
 from cranectl.model import INPUT_NAMES
-from cranectl.problem import Problem, ProblemError, load_problem, problem_from_dict, problem_to_dict, with_values
+from cranectl.problem import Problem, load_problem, problem_from_dict, problem_to_dict, with_values
 from cranectl.simulate import SimulationOptions, simulate
 from cranectl.statics import static_equilibrium
 from cranectl.trajectory import AIR, STICK
@@ -154,14 +154,3 @@ def test_a_swinging_load_set_down_never_sinks_into_the_ground(cycle: Problem, lo
     assert result.success
     assert np.all(result.outputs["load"][:, 2] >= -1e-9)
     assert result.events and result.events[0].before == AIR and result.modes[-1] != AIR
-
-
-def test_check_slew_only(reference_problem: Problem, cycle: Problem) -> None:
-    check_slew_only(reference_problem)  # the reference problem is a slew alone
-    with pytest.raises(ProblemError) as info:
-        check_slew_only(cycle)
-    assert isinstance(info.value, ValueError)
-    assert info.value.source == str(CYCLE) and info.value.key == "manoeuvre.start"
-    no_delay = with_values(cycle, manoeuvre__start=None)
-    with pytest.raises(ProblemError, match=r"hoisting: the problem has 2 \[\[hoisting\]\] segments"):
-        check_slew_only(no_delay)

@@ -1,0 +1,82 @@
+"""Robust slewing profiles: one phi_w(t) shared by scenarios of rope length (issue 8, part 2)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from cranectl.baselines import pendulum_frequency_hz
+from cranectl.cli import main
+from cranectl.crane import Crane, build_crane
+from cranectl.problem import Problem, default_problem_path
+from cranectl.robust import robust_scenarios, rope_length, scenario
+
+SPAN = 0.1  # the design range: rope lengths within +-10 %
+
+
+def test_a_rope_scenario_changes_the_pendulum_as_theory_says(
+    reference_problem: Problem, reference_crane: Crane
+) -> None:
+    longer = build_crane(scenario(reference_problem, reference_crane, rope=0.2))
+    assert rope_length(longer) == pytest.approx(1.2 * rope_length(reference_crane), rel=1e-3)
+    # f = sqrt(g / l) / (2 pi): 20 % more rope, sqrt(1.2) times the period
+    ratio = pendulum_frequency_hz(reference_crane) / pendulum_frequency_hz(longer)
+    assert ratio == pytest.approx(math.sqrt(1.2), rel=1e-3)
+    # the load keeps its height above the ground, and the crane the same jib angle
+    assert longer.problem.initial.load_height == reference_problem.initial.load_height
+    heavier = scenario(reference_problem, reference_crane, mass=-0.25)
+    assert heavier.load.mass == pytest.approx(0.75 * reference_problem.load.mass)
+
+
+def test_robust_scenarios_are_the_ends_of_each_range(reference_problem: Problem, reference_crane: Crane) -> None:
+    labels = [
+        label for label, _ in robust_scenarios(reference_problem, reference_crane, rope=(-0.1, 0.1), mass=(-0.2, 0.3))
+    ]
+    assert labels == ["rope -10 %", "rope +10 %", "mass -20 %", "mass +30 %"]
+    with pytest.raises(ValueError, match="low < high"):
+        robust_scenarios(reference_problem, reference_crane, rope=(0.1, -0.1))
+    with pytest.raises(ValueError, match="range"):
+        robust_scenarios(reference_problem, reference_crane)
+
+
+@pytest.fixture(scope="module")
+def robust_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, np.ndarray]:
+    # a coarser collocation keeps the three-scenario NLP and the nominal one cheap, and 45 s of free motion the
+    # 28 runs of the curve; all are verified with the full model
+    folder = tmp_path_factory.mktemp("robust")
+    path = folder / "coarse.toml"
+    text = default_problem_path().read_text().replace("intervals = 60", "intervals = 30")
+    path.write_text(text.replace("t_end = 120.0", "t_end = 60.0"))
+    out = folder / "run"
+    assert main(["optimize", str(path), "--robust-rope", str(100 * SPAN), "--out", str(out)]) == 0
+    table = np.genfromtxt(out / "insensitivity_rope.csv", delimiter=",", names=True)
+    return json.loads((out / "metrics.json").read_text()), table
+
+
+def test_the_robust_profile_beats_the_nominal_optimum_and_zvd_over_its_range(
+    robust_run: tuple[dict, np.ndarray],
+) -> None:
+    record, table = robust_run
+    inside = np.abs(table["relative_change_rope"]) <= SPAN + 1e-9
+    worst = {name: table[name][inside].max() for name in table.dtype.names[1:]}
+    assert worst["robust_sway_m"] < worst["nominal_optimum_sway_m"]
+    assert worst["robust_sway_m"] < worst["zvd_sway_m"]
+    # the nominal optimum is the better one exactly at the nominal rope: the price of robustness
+    nominal = np.isclose(table["relative_change_rope"], 0.0)
+    assert table["nominal_optimum_sway_m"][nominal] < table["robust_sway_m"][nominal]
+    # every scenario of the NLP was verified with its own full model, and the curve reproduces those runs
+    by_label = {s["label"]: s["verified"]["residual_sway_m"] for s in record["scenarios"]}
+    assert set(by_label) == {"rope -10 %", "rope +10 %"}
+    for label, delta in (("rope -10 %", -SPAN), ("rope +10 %", SPAN)):
+        row = np.isclose(table["relative_change_rope"], delta)
+        assert table["robust_sway_m"][row][0] == pytest.approx(by_label[label], rel=1e-6)
+
+
+def test_the_insensitivity_curve_spans_one_and_a_half_ranges(robust_run: tuple[dict, np.ndarray]) -> None:
+    _, table = robust_run
+    np.testing.assert_allclose(table["relative_change_rope"], np.linspace(-1.5 * SPAN, 1.5 * SPAN, 7))
+    for name in table.dtype.names[1:]:
+        assert np.all(np.isfinite(table[name])), name

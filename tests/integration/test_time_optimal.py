@@ -1,0 +1,63 @@
+"""Time-optimal slewing: the shortest T whose verified residual sway stays under a bound (issue 8, part 1)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from cranectl.cli import main
+from cranectl.crane import Crane
+from cranectl.optimize import optimize_slew, slew_target
+from cranectl.problem import Problem, default_problem_path, with_values
+
+MAX_SWAY = 0.02  # m
+
+
+@pytest.fixture(scope="module")
+def time_optimal(tmp_path_factory: pytest.TempPathFactory) -> dict:
+    folder = tmp_path_factory.mktemp("time")
+    # a coarser collocation and 45 s of free motion keep it cheap; the verification is the full model all the same
+    text = default_problem_path().read_text().replace("intervals = 60", "intervals = 30")
+    coarse = folder / "coarse.toml"
+    coarse.write_text(text.replace("t_end = 120.0", "t_end = 60.0"))
+    out = folder / "run"
+    code = main(["optimize", str(coarse), "--objective", "time", "--max-sway", str(MAX_SWAY), "--out", str(out)])
+    assert code == 0
+    return json.loads((out / "metrics.json").read_text())
+
+
+def test_the_shortest_slew_lies_between_the_bang_bang_bound_and_t_and_keeps_the_sway_bound(
+    time_optimal: dict, reference_problem: Problem
+) -> None:
+    t_opt = time_optimal["duration_s"]
+    assert time_optimal["bang_bang_bound_s"] == pytest.approx(slew_target(reference_problem).minimum_duration)
+    assert time_optimal["bang_bang_bound_s"] < t_opt < reference_problem.manoeuvre.duration
+    # the NLP bounds the residual energy by the pendulum energy of the bound, so the verified sway stays below it
+    assert time_optimal["verified"]["residual_sway_m"] <= MAX_SWAY
+    assert time_optimal["predicted_residual_sway_m"] <= MAX_SWAY
+    # measured after the optimal T, not after the problem's T
+    assert time_optimal["verified"]["t_from"] == pytest.approx(t_opt, abs=0.011)
+
+
+def test_no_profile_of_fixed_duration_just_below_the_optimum_reaches_the_bound(
+    time_optimal: dict, reference_problem: Problem, reference_crane: Crane
+) -> None:
+    # an independent check of optimality: the least-energy profile 0.3 s faster must miss the sway bound
+    faster = with_values(
+        reference_problem, manoeuvre__duration=time_optimal["duration_s"] - 0.3, optimization__intervals=30
+    )
+    result = optimize_slew(faster, crane=reference_crane, verify=False)
+    assert result.nlp.success
+    assert result.nlp.predicted_sway_m > MAX_SWAY
+
+
+def test_time_objective_needs_a_positive_bound(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "never"
+    assert main(["optimize", "--objective", "time", "--out", str(out)]) == 2
+    assert "--max-sway" in capsys.readouterr().err
+    assert main(["optimize", "--objective", "time", "--max-sway", "-1", "--out", str(out)]) == 2
+    assert "positive" in capsys.readouterr().err
+    assert main(["optimize", "--max-sway", "0.02", "--out", str(out)]) == 2
+    assert not out.exists()
