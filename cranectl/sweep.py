@@ -46,7 +46,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 from cranectl.drives import InfeasibleProfileError
-from cranectl.optimize import OptimizationError, optimize_slew
+from cranectl.optimize import OBJECTIVES, OptimizationError, optimize_slew
 from cranectl.problem import OPTIMIZATION_MODELS, Problem, ProblemError, load_problem, with_values
 from cranectl.results import atomic_write_bytes, atomic_write_text
 from cranectl.statics import StaticsError
@@ -64,6 +64,7 @@ except ImportError:  # Windows: no advisory lock on the journal
 __all__ = [
     "TABLE_SUFFIXES",
     "CaseResult",
+    "CaseSettings",
     "GridAxis",
     "PreparedSweep",
     "SweepCase",
@@ -90,7 +91,7 @@ _ID_FORMAT = "cranectl-sweep-1"
 TABLE_SUFFIXES = (".csv", ".parquet")
 # A typo such as a 1000-value list times four more keys must be an error, not a week of computing.
 _MAX_CASES = 100_000
-_TABLES = {"sweep": ("problem", "output", "model"), "grid": (), "base": ()}
+_TABLES = {"sweep": ("problem", "output", "model", "objective", "max_sway"), "grid": (), "base": ()}
 _KEY_PART = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _SECTION = re.compile(r"sections\[(\d+)\]")
 # Columns after the grid values, in table order; the metrics columns are those of `Metrics.to_dict`.
@@ -108,6 +109,7 @@ _RESULT_COLUMNS = (
     "status",
     "nlp_model",
     "iterations",
+    "duration_s",
     "objective_J",
     "predicted_residual_energy_J",
     "predicted_residual_sway_m",
@@ -182,6 +184,11 @@ class SweepSpec:
         The table to write (``.csv`` or ``.parquet``).
     model : str or None
         ``"full"`` or ``"reduced"``: the model inside the NLP, overriding ``optimization.model``; None keeps it.
+    objective : str
+        ``"energy"`` (least residual energy in each case's T) or ``"time"`` (the shortest T with a residual
+        sway of at most `max_sway`).
+    max_sway : float or None
+        Residual-sway bound of the time objective, m.
     base : tuple of (str, value)
         Dotted overrides applied to every case, in file order.
     grid : tuple of GridAxis
@@ -194,6 +201,13 @@ class SweepSpec:
     model: str | None
     base: tuple[tuple[str, Value], ...]
     grid: tuple[GridAxis, ...]
+    objective: str = "energy"
+    max_sway: float | None = None
+
+    @property
+    def settings(self) -> CaseSettings:
+        """What every case's optimisation uses besides its problem."""
+        return CaseSettings(self.model, self.objective, self.max_sway)
 
     @property
     def n_cases(self) -> int:
@@ -216,6 +230,15 @@ class SweepSpec:
         if output.suffix.lower() not in TABLE_SUFFIXES:
             raise SweepError(f"--out {output}: the output table must end in .csv or .parquet")
         return replace(self, output=output)
+
+
+@dataclass(frozen=True)
+class CaseSettings:
+    """The optimisation settings shared by all cases: NLP model, objective, residual-sway bound (m)."""
+
+    model: str | None = None
+    objective: str = "energy"
+    max_sway: float | None = None
 
 
 @dataclass(frozen=True)
@@ -265,6 +288,8 @@ class CaseResult:
         ``"full"`` or ``"reduced"``, the model inside the NLP.
     iterations : int or None
         Ipopt iterations.
+    duration_s : float or None
+        Slewing time T of the profile, s: the case's own, or the shortest one found (``objective = "time"``).
     objective_J, predicted_residual_energy_J : float or None
         Objective and residual oscillation energy E_res at the optimum, J.
     predicted_residual_sway_m : float or None
@@ -292,6 +317,7 @@ class CaseResult:
     status: str
     nlp_model: str | None = None
     iterations: int | None = None
+    duration_s: float | None = None
     objective_J: float | None = None
     predicted_residual_energy_J: float | None = None
     predicted_residual_sway_m: float | None = None
@@ -341,7 +367,7 @@ class CaseResult:
             raise ValueError("grid values must be numbers")
         if not isinstance(fields["success"], bool) or not isinstance(fields["status"], str):
             raise ValueError("bad success or status")
-        for name in ("iterations", "objective_J", *_METRIC_COLUMNS, "solve_s", "build_s", "wall_s"):
+        for name in ("iterations", "duration_s", "objective_J", *_METRIC_COLUMNS, "solve_s", "build_s", "wall_s"):
             value = fields[name]
             if value is not None and (isinstance(value, bool) or not isinstance(value, numbers.Real)):
                 raise ValueError(f"{name} must be a number or null")
@@ -550,6 +576,18 @@ def load_sweep(path: str | os.PathLike[str]) -> SweepSpec:
     model = text("model", required=False)
     if model is not None and model not in OPTIMIZATION_MODELS:
         raise ProblemError(source, "sweep.model", f"must be one of {', '.join(OPTIMIZATION_MODELS)} (got {model!r})")
+    objective = text("objective", required=False) or "energy"
+    if objective not in OBJECTIVES:
+        raise ProblemError(source, "sweep.objective", f"must be one of {', '.join(OBJECTIVES)} (got {objective!r})")
+    max_sway = sweep.get("max_sway")
+    if objective == "time":
+        if max_sway is None:
+            raise ProblemError(source, "sweep.max_sway", 'is needed with objective = "time" (the sway bound, m)')
+        if not _number_value(max_sway) or not (math.isfinite(float(max_sway)) and float(max_sway) > 0):
+            raise ProblemError(source, "sweep.max_sway", f"must be a positive length in m (got {_describe(max_sway)})")
+        max_sway = float(max_sway)
+    elif max_sway is not None:
+        raise ProblemError(source, "sweep.max_sway", 'applies to objective = "time" only; remove it')
 
     grid_items = _flatten(data["grid"])
     if not grid_items:
@@ -591,6 +629,8 @@ def load_sweep(path: str | os.PathLike[str]) -> SweepSpec:
         model=model,
         base=tuple(base_items),
         grid=tuple(axes),
+        objective=objective,
+        max_sway=max_sway,
     )
 
 
@@ -604,6 +644,8 @@ def _case_id(problem_digest: str, spec: SweepSpec, values: Sequence[tuple[str, i
         "problem_sha256": problem_digest,
         "base": [[k, norm(v) if not isinstance(v, list) else [norm(x) for x in v]] for k, v in spec.base],
         "model": spec.model,
+        # the energy objective keeps the ids of sweeps written before the time objective existed
+        **({"objective": spec.objective, "max_sway": spec.max_sway} if spec.objective != "energy" else {}),
         "values": [[k, norm(v)] for k, v in values],
     }
     text = json.dumps(key, sort_keys=True, allow_nan=False)
@@ -665,7 +707,7 @@ def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
 
-def solve_case(case: SweepCase, problem: Problem, model: str | None) -> CaseResult:
+def solve_case(case: SweepCase, problem: Problem, settings: CaseSettings) -> CaseResult:
     """Optimise and verify one case: `optimize_slew` on its problem, as a table row.
 
     Runs in a worker process, whose NLP cache (`cranectl.optimize.slew_optimizer`) serves every later case of
@@ -676,8 +718,8 @@ def solve_case(case: SweepCase, problem: Problem, model: str | None) -> CaseResu
     case : SweepCase
     problem : Problem
         The case's validated problem.
-    model : str or None
-        ``"full"`` or ``"reduced"`` NLP model; None: the problem's ``optimization.model``.
+    settings : CaseSettings
+        NLP model (None: the problem's ``optimization.model``), objective and sway bound.
 
     Returns
     -------
@@ -692,7 +734,9 @@ def solve_case(case: SweepCase, problem: Problem, model: str | None) -> CaseResu
             )
 
         try:
-            result = optimize_slew(problem, model_choice=model)
+            result = optimize_slew(
+                problem, model_choice=settings.model, objective=settings.objective, max_sway=settings.max_sway
+            )
         except StaticsError as exc:  # the crane tips over or has no equilibrium
             return failed(f"statics: {exc}")
         except InfeasibleProfileError as exc:  # beyond the bang-bang bound of the limits
@@ -705,6 +749,7 @@ def solve_case(case: SweepCase, problem: Problem, model: str | None) -> CaseResu
         common = {
             "nlp_model": result.nlp_model,
             "iterations": nlp.iterations,
+            "duration_s": nlp.duration,
             "solve_s": nlp.solve_s,
             "build_s": result.build_s,
         }
@@ -953,13 +998,18 @@ def _stop_pool(executor: ProcessPoolExecutor) -> None:
 
 
 def _run_local(
-    jobs: Sequence[tuple[SweepCase, Problem]], model: str | None, workers: int, on_result: Callable[[CaseResult], None]
+    jobs: Sequence[tuple[SweepCase, Problem]],
+    settings: CaseSettings,
+    workers: int,
+    on_result: Callable[[CaseResult], None],
 ) -> None:
     # spawn: each worker is a fresh interpreter; CasADi (and its compiled functions) are not fork-safe once used
     context = multiprocessing.get_context("spawn")
     executor = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_worker_init)
     try:
-        pending: set[Future[CaseResult]] = {executor.submit(solve_case, case, problem, model) for case, problem in jobs}
+        pending: set[Future[CaseResult]] = {
+            executor.submit(solve_case, case, problem, settings) for case, problem in jobs
+        }
         while pending:
             # wait() with a timeout, not as_completed(): it returns to Python regularly, so Ctrl-C is seen at once
             done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
@@ -986,13 +1036,13 @@ def _dask_client(address: str) -> Any:
 def _run_dask(
     client: Any,
     jobs: Sequence[tuple[SweepCase, Problem]],
-    model: str | None,
+    settings: CaseSettings,
     on_result: Callable[[CaseResult], None],
 ) -> None:
     from distributed import as_completed
 
     # pure=False: two cases are never merged by Dask's key hashing; each worker's NLP cache still serves them
-    futures = [client.submit(solve_case, case, problem, model, pure=False) for case, problem in jobs]
+    futures = [client.submit(solve_case, case, problem, settings, pure=False) for case, problem in jobs]
     try:
         for future in as_completed(futures, loop=client.loop):  # loop: this client is not the default
             try:
@@ -1075,10 +1125,10 @@ def run_sweep(
 
         try:
             if jobs and client is not None:
-                _run_dask(client, jobs, spec.model, on_result)
+                _run_dask(client, jobs, spec.settings, on_result)
             elif jobs:
                 n_workers = min(workers or os.cpu_count() or 1, len(jobs))
-                _run_local(jobs, spec.model, n_workers, on_result)
+                _run_local(jobs, spec.settings, n_workers, on_result)
         except KeyboardInterrupt:
             raise SweepInterrupted(spec.journal, len(done), total) from None
         except (BrokenProcessPool, CancelledError) as exc:

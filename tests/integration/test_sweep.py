@@ -278,6 +278,10 @@ GRID_TEXT = "\n".join(f'"{k}" = {toml_value(v)}' for k, v in GRID.items())
         ('"load.mass" = [1000.0, 1000]', "", 'grid."load.mass"', "given twice"),
         ('"massload" = [1000.0]', "", 'grid."massload"', "dotted problem key"),
         (GRID_TEXT, "", "sweep.model", "must be one of"),
+        (GRID_TEXT, 'objective = "time"', "sweep.max_sway", "is needed"),
+        (GRID_TEXT, 'objective = "time"\nmax_sway = -0.02', "sweep.max_sway", "positive"),
+        (GRID_TEXT, "max_sway = 0.02", "sweep.max_sway", "time"),
+        (GRID_TEXT, 'objective = "fast"', "sweep.objective", "must be one of"),
     ],
     ids=[
         "unknown key",
@@ -288,6 +292,10 @@ GRID_TEXT = "\n".join(f'"{k}" = {toml_value(v)}' for k, v in GRID.items())
         "repeated",
         "undotted",
         "bad model",
+        "time without bound",
+        "negative bound",
+        "bound without time",
+        "bad objective",
     ],
 )
 def test_a_bad_sweep_file_is_refused_before_anything_runs(
@@ -347,3 +355,23 @@ def test_failed_cases_are_rows_and_the_exit_code_is_3(tmp_path: Path) -> None:
     assert [row["success"] for row in rows] == [False, True]
     assert rows[0]["status"].startswith("infeasible: ") and rows[0]["spline"] is None
     assert rows[0]["residual_sway_m"] is None and math.isfinite(rows[1]["residual_sway_m"])
+
+
+def test_a_time_objective_sweep_charts_the_shortest_slews(tmp_path: Path) -> None:
+    # the chart of the shortest slews: each case's T is the optimum, above the bang-bang bound of the limits
+    bound = 0.05  # m
+    grid = '"load.mass" = [1000.0, 2000.0]'
+    path = write_sweep(tmp_path, grid=grid, extra=f'objective = "time"\nmax_sway = {bound}')
+    outcome = run_sweep(load_sweep(path), workers=2)
+    rows = read_table_csv(outcome.spec.output)
+    problem = load_problem(default_problem_path())
+    t_min = (
+        problem.manoeuvre.slew_angle / problem.limits.max_speed
+        + problem.limits.max_speed / problem.limits.max_acceleration
+    )
+    assert [row["load.mass"] for row in rows] == [1000.0, 2000.0]
+    for row in rows:
+        assert row["success"], row["status"]
+        # the coarse NLP of these tests (three free spline coefficients) needs longer than the problem's 15 s
+        assert t_min < row["duration_s"] and row["duration_s"] != pytest.approx(problem.manoeuvre.duration)
+        assert row["predicted_residual_sway_m"] <= bound * (1 + 1e-6)
