@@ -52,6 +52,7 @@ __all__ = [
     "load_problem",
     "problem_from_dict",
     "problem_to_dict",
+    "read_toml",
     "with_values",
 ]
 
@@ -1511,10 +1512,25 @@ def load_problem(path: str | os.PathLike[str]) -> Problem:
         If the file cannot be read, is not valid TOML, or fails validation.
     """
     given = Path(path)
+    data = read_toml(given)
+    resolved = given.resolve()
+    problem = problem_from_dict(data, source=str(given), base_dir=resolved.parent)
+    return replace(problem, source=resolved)
+
+
+def read_toml(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The data of a TOML file (a problem or a sweep file).
+
+    Raises
+    ------
+    ProblemError
+        Naming the file (and the line of a syntax error) if it cannot be read or is not valid UTF-8 TOML.
+    """
+    given = Path(path)
     source = str(given)
     try:
         with given.open("rb") as f:
-            data = tomllib.load(f)
+            return tomllib.load(f)
     except FileNotFoundError:
         raise ProblemError(source, "", f"file not found; check the path (current directory: {Path.cwd()})") from None
     except OSError as exc:
@@ -1525,9 +1541,6 @@ def load_problem(path: str | os.PathLike[str]) -> Problem:
         m = _LINE_RE.search(str(exc))
         key = f"line {m.group(1)}" if m else ""
         raise ProblemError(source, key, f"invalid TOML: {exc}; fix the syntax") from None
-    resolved = given.resolve()
-    problem = problem_from_dict(data, source=source, base_dir=resolved.parent)
-    return replace(problem, source=resolved)
 
 
 def default_problem_path() -> Path:

@@ -458,23 +458,10 @@ def simulate(
                 if new_mode != mode:
                     events.append(ContactEvent(t=t_ev, before=mode, after=new_mode))
                 mode = new_mode
-                if mode == SLIDE:
-                    mode, states[i + 1], more = _slide_interval(
-                        stepper,
-                        contact,
-                        drives,
-                        static.l0,
-                        x_new,
-                        t_ev,
-                        t_grid[i + 1],
-                        p,
-                        z_g,
-                        n,
-                        model.coords.load,
-                    )
-                    events.extend(more)
-                elif mode == AIR and name == "touchdown":
-                    mode, states[i + 1], more = _air_interval(
+                # a sliding load, and a load left in the air on the ground, need watching to the next grid time
+                rest = {SLIDE: _slide_interval, AIR: _air_interval if name == "touchdown" else None}.get(mode)
+                if rest is not None:
+                    mode, states[i + 1], more = rest(
                         stepper,
                         contact,
                         drives,

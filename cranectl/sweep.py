@@ -47,14 +47,9 @@ from typing import Any, BinaryIO
 
 from cranectl.drives import InfeasibleProfileError
 from cranectl.optimize import OBJECTIVES, OptimizationError, optimize_slew
-from cranectl.problem import OPTIMIZATION_MODELS, Problem, ProblemError, load_problem, with_values
+from cranectl.problem import OPTIMIZATION_MODELS, Problem, ProblemError, load_problem, read_toml, with_values
 from cranectl.results import atomic_write_bytes, atomic_write_text
 from cranectl.statics import StaticsError
-
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib
 
 try:
     import fcntl
@@ -521,17 +516,7 @@ def load_sweep(path: str | os.PathLike[str]) -> SweepSpec:
     """
     given = Path(path)
     source = str(given)
-    try:
-        with given.open("rb") as f:
-            data = tomllib.load(f)
-    except FileNotFoundError:
-        raise ProblemError(source, "", f"file not found; check the path (current directory: {Path.cwd()})") from None
-    except OSError as exc:
-        raise ProblemError(source, "", f"cannot read the file ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise ProblemError(source, "", f"is not UTF-8 text ({exc.reason}); re-save it") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ProblemError(source, "", f"invalid TOML: {exc}; fix the syntax") from None
+    data = read_toml(given)
     for name in data:
         if name not in _TABLES:
             raise ProblemError(source, name, f"unknown table; check the spelling (allowed: {', '.join(_TABLES)})")
