@@ -1,12 +1,15 @@
 """Benchmark of the slewing optimisation: NLP build, Ipopt time and iterations, warm re-solve, per model.
 
 Usage: python benchmarks/optimize.py [--models full,reduced] [--modes vm,compiled] [--repeats N] [--cold-cache]
+                                    [--forms]
 
 For each NLP model (full: elastic jib; reduced: rigid jib) and each evaluation mode (vm: CasADi's VM;
 compiled: the per-point Jacobian and Hessian as C) it prints the NLP build time (for compiled, including gcc
 when the library is not cached yet; --cold-cache uses an empty cache directory), the median Ipopt time of
 N cold solves of the reference case, the iterations, a warm re-solve for a 2000 kg load from the reference
-optimum (same NLP, no rebuild) and the residual sway of the optimum verified with the full model.
+optimum (same NLP, no rebuild) and the residual sway of the optimum verified with the full model. --forms adds
+the other NLP forms on the full model in the VM (one solve each): time-optimal (20 mm bound), robust (rope
++-10 %, three scenarios), slew with hoisting (120 intervals) and luffing alone.
 """
 
 from __future__ import annotations
@@ -17,9 +20,10 @@ import statistics
 import tempfile
 import time
 
-from cranectl.crane import build_crane
-from cranectl.optimize import optimize_slew
-from cranectl.problem import load_default_problem, with_values
+from cranectl.crane import Crane, build_crane
+from cranectl.optimize import optimize_slew, problem_targets
+from cranectl.problem import Problem, default_problem_path, load_default_problem, load_problem, with_values
+from cranectl.robust import robust_scenarios
 
 
 def main() -> None:
@@ -28,6 +32,7 @@ def main() -> None:
     parser.add_argument("--modes", default="vm,compiled")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--cold-cache", action="store_true", help="compile into an empty cache directory")
+    parser.add_argument("--forms", action="store_true", help="also the time-optimal, robust, hoist and luff NLPs")
     args = parser.parse_args()
     if args.cold_cache:
         os.environ["CRANECTL_CACHE_DIR"] = tempfile.mkdtemp(prefix="cranectl-bench-")
@@ -55,6 +60,33 @@ def main() -> None:
                 f"{first.build_s + ipopt_s:11.2f} {warm.nlp.solve_s:15.2f} {warm.nlp.iterations:6d} {sway:17.4f}  "
                 f"{first.nlp.status} (first call with verification: {wall_first:.1f} s)"
             )
+
+    if args.forms:
+        _forms(problem, full)
+
+
+def _forms(problem: Problem, full: Crane) -> None:
+    """One solve of each further NLP form on the full model (VM derivatives), with its verification."""
+    problems = default_problem_path().parent
+    hoist = load_problem(problems / "dut0203_slew_hoist.toml")
+    luff = load_problem(problems / "dut0203_luff.toml")
+    cases = {
+        "time-optimal, 20 mm": (problem, {"crane": full, "objective": "time", "max_sway": 0.02}),
+        "robust, rope +-10 %": (
+            problem,
+            {"crane": full, "scenarios": [s for _, s in robust_scenarios(problem, full, rope=(-0.1, 0.1))]},
+        ),
+        "slew + hoist, N = 120": (hoist, {"targets": problem_targets(hoist, ("slew", "hoist"))}),
+        "luff alone": (luff, {"targets": problem_targets(luff, ("luff",))}),
+    }
+    print(f"\n{'NLP form':24} {'build s':>8} {'ipopt s':>8} {'iter':>5} {'T s':>7} {'verified sway mm':>17}  status")
+    for name, (case, kwargs) in cases.items():
+        result = optimize_slew(case, **kwargs)
+        sway = result.metrics.residual_sway_m * 1e3 if result.metrics else float("nan")
+        print(
+            f"{name:24} {result.build_s:8.2f} {result.nlp.solve_s:8.2f} {result.nlp.iterations:5d} "
+            f"{result.nlp.duration:7.3f} {sway:17.4f}  {result.nlp.status}"
+        )
 
 
 if __name__ == "__main__":

@@ -1,14 +1,18 @@
-"""Optimal slewing drive profiles: build the collocation NLP once, solve it with Ipopt, verify by simulation.
+"""Optimal drive profiles: build the collocation NLP once, solve it with Ipopt, verify by simulation.
 
-A profile counts as a result only when Ipopt converged and the verification (the full model, CVODES, over the
-whole simulated time) ran; otherwise `OptimizationResult.success` is False and its status says why.
+The NLP plans the slew (and optionally the hoist and the luffing cylinder) over [0, T] for the least residual
+oscillation energy at a given T, or for the shortest T under a residual-sway bound; several scenarios (load
+masses, rope lengths) can share one profile (robust profile). A profile counts as a result only when Ipopt
+converged and the verification (the full model, CVODES, over the whole simulated time, for every scenario) ran;
+otherwise `OptimizationResult.success` is False and its status says why.
 
 Symbols
 -------
-Phi : target change of the slewing angle, rad; T : slewing time, s
-c : B-spline coefficients of phi_w(t), rad; E_res : energy of the residual oscillation at T, J
+Phi : target change of the slewing angle, rad; T : motion time, s (a variable for the time objective)
+c : B-spline coefficients of a drive's change, rad or m; E_res : energy of the residual oscillation at T, J
 A_pred : residual sway amplitude predicted from the NLP's state at T, sqrt(dr^2 + (v / omega)^2), m,
-    with omega = sqrt(g / l_GL) of the pendulum at the final angle
+    with omega = sqrt(g / l_GL) of the pendulum at the final commands
+A_max : residual-sway bound of the time objective, m; imposed as E_res <= m_L g A_max^2 / (2 l_GL)
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from types import MappingProxyType
 
 import casadi as ca
 import numpy as np
@@ -312,7 +317,7 @@ class SlewOptimizer:
             residual_energy=energies[0],
             predicted_sway_m=sways[0],
             duration=t_opt,
-            drives={k: v for k, v in profiles.items() if k in targets},
+            drives=MappingProxyType({k: v for k, v in profiles.items() if k in targets}),
             scenario_energies=tuple(energies),
             scenario_sways=tuple(sways),
             w=w,

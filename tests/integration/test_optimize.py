@@ -58,13 +58,14 @@ def test_optimize_command_on_the_reference_case(tmp_path: Path, reference_proble
 
 
 # Rope 6 m longer: the load hangs into a pit (ground 6 m lower, load still 2 m above it); its 8.9 s pendulum
-# needs a richer spline (14 coefficients leave 0.21 m, 20 leave 0.2 mm: measured). T = 12 s leaves 0.5-1.6 m
+# needs a richer spline (14 coefficients leave 0.21 m, 20 leave 0.2 mm: measured); on 30 intervals it takes 25
+# Ipopt iterations (0.27 mm), on 40 or 60 more than 80 (0.21 mm), so the test uses 30. T = 12 s leaves 0.5-1.6 m
 # whatever the spline (14-26 coefficients; 13 s: 0.48 m): the drive limits leave no sway-free slew that short.
 @pytest.mark.parametrize(
     "change",
     [
         {"load__mass": 2000.0},
-        {"environment__ground_height": -6.0, "optimization__n_coefficients": 20},
+        {"environment__ground_height": -6.0, "optimization__n_coefficients": 20, "optimization__intervals": 30},
         {"manoeuvre__duration": 14.0},
     ],
     ids=["load 2000 kg", "rope 6 m longer", "T 14 s"],

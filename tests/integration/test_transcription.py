@@ -25,9 +25,8 @@ def _parameters(tr, crane: Crane, duration: float) -> np.ndarray:
 
 FORMS = {
     "radau": ("radau", NlpForm()),
-    "legendre": ("legendre", NlpForm()),
     "free time, hoist and luff": ("radau", NlpForm(drives=("slew", "hoist", "luff"), free_time=True)),
-    "two scenarios, free time": ("legendre", NlpForm(drives=("slew",), free_time=True, scenarios=2)),
+    "legendre, two scenarios, free time": ("legendre", NlpForm(drives=("slew",), free_time=True, scenarios=2)),
     "luff only, three scenarios": ("radau", NlpForm(drives=("luff",), scenarios=3)),
 }
 
