@@ -97,7 +97,17 @@ def _time_plot(
     return fig
 
 
+# Drive inputs other than the slew: (value column, label of the value, of the rate, scale to the plotted unit)
+_OTHER_DRIVES = (
+    (2, r"drum angle $\alpha_w$ (deg)", r"drum rate $\dot\alpha_w$ (deg/s)", float(np.degrees(1.0))),
+    (4, r"cylinder command $l$ (m)", r"cylinder rate $\dot l$ (m/s)", 1.0),
+)
+
+
 def _drive(results: Mapping[str, SimulationResult]) -> Figure:
+    moving = [d for d in _OTHER_DRIVES if any(np.ptp(r.inputs[:, d[0]]) > 0 for r in results.values())]
+    if moving:
+        return _drives(results, moving)
     fig, (ax_angle, ax_rate) = _new_figure(2, 1, size=(8.0, 6.0))
     ax_rate.sharex(ax_angle)
     for i, (key, r) in enumerate(results.items()):
@@ -111,6 +121,24 @@ def _drive(results: Mapping[str, SimulationResult]) -> Figure:
     ax_angle.set_xlabel("")
     ax_angle.legend(loc="best", fontsize="small", framealpha=0.9)
     fig.suptitle(_TITLES["fig08_drive"])
+    return fig
+
+
+def _drives(results: Mapping[str, SimulationResult], moving: list) -> Figure:
+    """The drive functions when the hoist or the luffing cylinder moves too: one row per drive, value and rate."""
+    rows = [(0, r"slewing angle $\varphi_w$ (deg)", r"slewing rate $\dot\varphi_w$ (deg/s)", float(np.degrees(1.0)))]
+    rows += moving
+    fig, axes = _new_figure(len(rows), 2, size=(11.0, 2.8 * len(rows) + 0.8))
+    for k, (col, value_label, rate_label, scale) in enumerate(rows):
+        ax_value, ax_rate = axes[2 * k], axes[2 * k + 1]
+        for i, (key, r) in enumerate(results.items()):
+            ax_value.plot(r.t, scale * r.inputs[:, col], label=key, **_style(i))
+            ax_rate.plot(r.t, scale * r.inputs[:, col + 1], label=key, **_style(i))
+        for ax, label in ((ax_value, value_label), (ax_rate, rate_label)):
+            _mark_slew_end(ax, results)
+            _time_axes(ax, label)
+    axes[0].legend(loc="best", fontsize="small", framealpha=0.9)
+    fig.suptitle("Drive functions of the slewing, hoisting and luffing motions")
     return fig
 
 

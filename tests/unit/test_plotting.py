@@ -164,6 +164,19 @@ def test_plotted_values_in_stated_units(three: dict[str, SimulationResult]) -> N
     np.testing.assert_allclose(rx.get_ydata()[-1], 1.0, rtol=1e-9)  # 1 mrad
 
 
+def test_a_moving_hoist_or_cylinder_gets_its_own_row_in_the_drive_figure(three: dict[str, SimulationResult]) -> None:
+    r = three["optimised"]
+    inputs = r.inputs.copy()
+    inputs[:, 4] = 5.1 + 0.3 * np.clip(r.t / T_SLEW, 0.0, 1.0)  # cylinder command l, m
+    inputs[:, 5] = np.where(r.t < T_SLEW, 0.3 / T_SLEW, 0.0)
+    luffing = SimulationResult(**{**r.__dict__, "inputs": inputs})
+    fig = figure("fig08_drive", {"a": luffing})
+    assert len(fig.axes) == 4  # slew and luff, value and rate each; the hoist held still has no row
+    length = next(ln for ln in fig.axes[2].get_lines() if ln.get_label() == "a")
+    assert length.get_ydata()[-1] == pytest.approx(5.4) and "cylinder" in fig.axes[2].get_ylabel()
+    assert len(figure("fig08_drive", {"a": r}).axes) == 2  # a slew alone keeps the paper's figure
+
+
 def test_bad_arguments(tmp_path: Path, three: dict[str, SimulationResult]) -> None:
     with pytest.raises(ValueError, match="unknown figure"):
         figure("fig99", three)
