@@ -10,16 +10,20 @@ from cranectl.drives import Cycloidal, Drive, Trapezoid
 from cranectl.problem import Problem
 from cranectl.shaping import Shaper, shaped_trapezoid, zv, zvd
 
-__all__ = ["BASELINES", "baseline_drives", "pendulum_frequency_hz"]
+__all__ = ["BASELINES", "baseline_drives", "pendulum_frequency_hz", "rope_length"]
 
 BASELINES = ("cycloidal", "trapezoid", "zv", "zvd")
 
 
+def rope_length(crane: Crane) -> float:
+    """Free rope length l_GL (tip G to load L) of the crane's static state, m."""
+    s, names = crane.static, crane.model.outputs.name_out()
+    return float(crane.model.outputs(s.x, s.u, s.p)[names.index("rope_free_length")])
+
+
 def pendulum_frequency_hz(crane: Crane) -> float:
     """Frequency of the load pendulum in the static state, f = sqrt(g / l_GL) / (2 pi), Hz."""
-    s, names = crane.static, crane.model.outputs.name_out()
-    rope = float(crane.model.outputs(s.x, s.u, s.p)[names.index("rope_free_length")])
-    return math.sqrt(crane.problem.environment.gravity / rope) / (2 * math.pi)
+    return math.sqrt(crane.problem.environment.gravity / rope_length(crane)) / (2 * math.pi)
 
 
 def baseline_drives(problem: Problem, crane: Crane) -> dict[str, Drive]:

@@ -23,7 +23,7 @@ from cranectl import __version__
 from cranectl.baselines import baseline_drives
 from cranectl.collocation import DRIVES
 from cranectl.crane import Crane, build_crane, manoeuvre_drives
-from cranectl.drives import BSplineDrive, Cycloidal, Hold, InfeasibleProfileError, ProfileError
+from cranectl.drives import Cycloidal, Hold, InfeasibleProfileError, ProfileError
 from cranectl.metrics import compute_metrics
 from cranectl.optimize import (
     OBJECTIVES,
@@ -466,14 +466,14 @@ def _run_optimize(args: argparse.Namespace) -> int:
             print(f"simulating the insensitivity curve over the {name} ...")
             deltas = np.linspace(1.5 * span[0], 1.5 * span[1], 7)
             curves[name] = (insensitivity(problem, crane, profiles, deltas, name), span)
-    splines = {k: _spline_dict(d) for k, d in nlp.drives.items()}
+    splines = {k: d.as_dict() for k, d in nlp.drives.items()}
     with atomic_output_dir(out) as tmp:
         t = np.linspace(0.0, nlp.duration, max(round(nlp.duration / 0.01), 1) + 1)
         write_profile_csv(tmp / "profile.csv", nlp.drive, t)
         for name in set(nlp.drives) - {"slew"}:
             write_profile_csv(tmp / f"profile_{name}.csv", nlp.drives[name], t, column=_PROFILE_COLUMNS[name])
         # the slew's spline at the top level (as before), every optimised drive's under "drives"
-        write_json(tmp / "spline.json", {**splines.get("slew", _spline_dict(nlp.drive)), "drives": splines})
+        write_json(tmp / "spline.json", {**splines.get("slew", nlp.drive.as_dict()), "drives": splines})
         write_json(tmp / "metrics.json", record)
         plot_figures(runs, tmp)
         for curve, span in curves.values():
@@ -483,10 +483,6 @@ def _run_optimize(args: argparse.Namespace) -> int:
 
 
 _PROFILE_COLUMNS = {"hoist": "alpha_w", "luff": "delta_l"}
-
-
-def _spline_dict(drive: BSplineDrive) -> dict:
-    return {"degree": drive.degree, "knots": list(drive.knots), "coefficients": list(drive.coefficients)}
 
 
 def _baselines(

@@ -401,7 +401,8 @@ def transcribe_slew(
             end[DRIVES.index(name)] = end[DRIVES.index(name)] + w_c[-1, i]
         u_end = ca.vertcat(end[0], 0, end[1], 0, end[2], 0)
         residual_energy.append(energy(w_x[s][:, -1], u_end, p_s[s]) - v_ref_s[s])
-    jerk = sum(ca.bilin(ca.DM(spline.jerk_gram()), w_c[:, i], w_c[:, i]) for i in range(n_drv)) / duration**5
+    gram = ca.DM(spline.jerk_gram())
+    jerk = sum(ca.bilin(gram, w_c[:, i], w_c[:, i]) for i in range(n_drv)) / duration**5
     if form.free_time:
         f = duration + jerk_weight * jerk
         g_energy = ca.vertcat(*residual_energy)

@@ -518,6 +518,10 @@ class BSplineDrive:
         """Last knot (s)."""
         return self.knots[-1]
 
+    def as_dict(self) -> dict[str, object]:
+        """``{"degree", "knots" (s), "coefficients" (rad or m)}``: the spline as JSON-ready data."""
+        return {"degree": self.degree, "knots": list(self.knots), "coefficients": list(self.coefficients)}
+
 
 def _validate_knots(knots: np.ndarray, degree: int, require_c1: bool = True) -> None:
     if not isinstance(degree, (int, np.integer)) or degree < (2 if require_c1 else 0):

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cranectl.baselines import pendulum_frequency_hz
+from cranectl.baselines import rope_length
 from cranectl.crane import Crane, build_crane, manoeuvre_drives
 from cranectl.drives import Drive
 from cranectl.metrics import compute_metrics
@@ -30,12 +30,6 @@ from cranectl.simulate import SimulationOptions, simulate
 __all__ = ["PARAMETERS", "InsensitivityCurve", "insensitivity", "robust_scenarios", "rope_length", "scenario"]
 
 PARAMETERS = ("rope", "mass")
-
-
-def rope_length(crane: Crane) -> float:
-    """l_GL of the crane's static state, m (from the pendulum frequency, l_GL = g / omega^2)."""
-    omega = 2 * math.pi * pendulum_frequency_hz(crane)
-    return crane.problem.environment.gravity / omega**2
 
 
 def scenario(problem: Problem, crane: Crane, rope: float = 0.0, mass: float = 0.0) -> Problem:

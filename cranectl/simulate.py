@@ -402,11 +402,12 @@ def simulate(
             count = 2 ** int(math.log2(count)) if count >= 2 else count  # few distinct integrators to build
         if mode == SLIDE and count < 2:
             try:
-                mode, states[i + 1], switches = _slide_interval(
+                mode, states[i + 1], switches = _watched_interval(
                     stepper,
                     contact,
                     drives,
                     static.l0,
+                    mode,
                     states[i],
                     t_grid[i],
                     t_grid[i + 1],
@@ -459,24 +460,22 @@ def simulate(
                     events.append(ContactEvent(t=t_ev, before=mode, after=new_mode))
                 mode = new_mode
                 # a sliding load, and a load left in the air on the ground, need watching to the next grid time
-                rest = {SLIDE: _slide_interval, AIR: _air_interval if name == "touchdown" else None}.get(mode)
-                if rest is not None:
-                    mode, states[i + 1], more = rest(
-                        stepper,
-                        contact,
-                        drives,
-                        static.l0,
-                        x_new,
-                        t_ev,
-                        t_grid[i + 1],
-                        p,
-                        z_g,
-                        n,
-                        model.coords.load,
-                    )
-                    events.extend(more)
-                else:
-                    states[i + 1] = stepper.span(mode, x_new, t_ev, t_grid[i + 1], p)
+                mode, states[i + 1], more = _watched_interval(
+                    stepper,
+                    contact,
+                    drives,
+                    static.l0,
+                    mode,
+                    x_new,
+                    t_ev,
+                    t_grid[i + 1],
+                    p,
+                    z_g,
+                    n,
+                    model.coords.load,
+                    on_ground=name == "touchdown",
+                )
+                events.extend(more)
             except RuntimeError as err:
                 status, message = _failure(err, t_grid[i])
                 break
@@ -550,11 +549,12 @@ def _slide_samples(contact: ContactFunctions, x: np.ndarray, u: np.ndarray, p: n
     return int(horizon / dt)
 
 
-def _slide_interval(
+def _watched_interval(
     stepper: _Stepper,
     contact: ContactFunctions,
     drives: DriveSet,
     l0: float,
+    mode: int,
     x: np.ndarray,
     t: float,
     t_next: float,
@@ -562,20 +562,29 @@ def _slide_interval(
     z_g: float,
     n: int,
     load: slice,
+    on_ground: bool = False,
 ) -> tuple[int, np.ndarray, list[ContactEvent]]:
-    """Advance a sliding load to the next grid time in spans short enough to catch it stopping."""
-    mode, switches = SLIDE, []
+    """Advance to the next grid time in spans that catch every event the sample-wise watch would miss.
+
+    A sliding load goes in spans shorter than half its stopping time (friction stops it within ms). A load that
+    touched down but stays in the air (`on_ground`: the rope pulls it up) starts exactly on the ground and may
+    land again before the next grid time, where the main loop would no longer see a crossing. Any other mode
+    spans the rest of the interval as the main loop would.
+    """
+    switches: list[ContactEvent] = []
     k_moving = EVENT_NAMES.index("moving")
     for _ in range(10_000):
         if t >= t_next - 1e-12 * max(1.0, t_next):
             return mode, x, switches
-        if mode != SLIDE:
+        if not (mode == SLIDE or (mode == AIR and on_ground)):
             return mode, stepper.span(mode, x, t, t_next, p), switches
         u_now = drives.evaluate(np.array([t]), l0)[0]
         ev = np.array(contact.events(x, u_now, p)).ravel()
-        decel = float(contact.deceleration(x, u_now, p))
-        speed = ev[k_moving] + V_STOP
-        sub = t_next - t if decel <= 0 else min(t_next - t, max(0.5 * speed / decel, 1e-7))
+        sub = t_next - t
+        if mode == SLIDE:
+            decel = float(contact.deceleration(x, u_now, p))
+            if decel > 0:
+                sub = min(sub, max(0.5 * (ev[k_moving] + V_STOP) / decel, 1e-7))
         x_new = stepper.span(mode, x, t, t + sub, p)
         ev_new = np.array(contact.events(x_new, drives.evaluate(np.array([t + sub]), l0)[0], p)).ravel()
         crossing = _watched_crossing(ev, ev_new, mode)
@@ -586,45 +595,8 @@ def _slide_interval(
         new_mode, x = _switch(contact, drives, l0, p, mode, crossing[0], t_ev, x_ev, z_g, n, load)
         if new_mode != mode:
             switches.append(ContactEvent(t=t_ev, before=mode, after=new_mode))
-        mode, t = new_mode, t_ev
-    raise RuntimeError("too many sliding sub-steps in one output interval")
-
-
-def _air_interval(
-    stepper: _Stepper,
-    contact: ContactFunctions,
-    drives: DriveSet,
-    l0: float,
-    x: np.ndarray,
-    t: float,
-    t_next: float,
-    p: np.ndarray,
-    z_g: float,
-    n: int,
-    load: slice,
-) -> tuple[int, np.ndarray, list[ContactEvent]]:
-    """Advance a load that touched down but stays in the air (the rope pulls it up) to the next grid time.
-
-    It starts exactly on the ground, so it may land again before the next grid time, where the sample-wise watch
-    of the main loop would no longer see a crossing: each landing inside the interval is located and applied.
-    """
-    mode, switches = AIR, []
-    for _ in range(1000):
-        x_next = stepper.span(mode, x, t, t_next, p)
-        if mode != AIR:
-            return mode, x_next, switches
-        ev = np.array(contact.events(x, drives.evaluate(np.array([t]), l0)[0], p)).ravel()
-        ev_next = np.array(contact.events(x_next, drives.evaluate(np.array([t_next]), l0)[0], p)).ravel()
-        if not _watched_crossing(ev, ev_next, mode):
-            return mode, x_next, switches
-        t_ev, x_ev = _locate(stepper, contact, drives, l0, mode, "touchdown", x, t, t_next - t, p)
-        new_mode, x = _switch(contact, drives, l0, p, mode, "touchdown", t_ev, x_ev, z_g, n, load)
-        if new_mode != mode:
-            switches.append(ContactEvent(t=t_ev, before=mode, after=new_mode))
-        mode, t = new_mode, t_ev
-        if t >= t_next - 1e-12 * max(1.0, t_next):
-            return mode, x, switches
-    raise RuntimeError("too many landings in one output interval")
+        mode, t, on_ground = new_mode, t_ev, crossing[0] == "touchdown"
+    raise RuntimeError("too many event sub-steps in one output interval")
 
 
 def _failure(err: RuntimeError, t: float) -> tuple[str, str]:

@@ -740,8 +740,7 @@ def solve_case(case: SweepCase, problem: Problem, settings: CaseSettings) -> Cas
         }
         if not (result.success and result.metrics is not None):
             return replace(failed(result.status), **common)
-        drive = nlp.drive
-        spline = {"degree": drive.degree, "knots": list(drive.knots), "coefficients": list(drive.coefficients)}
+        spline = nlp.drive.as_dict()
         metrics = result.metrics.to_dict()
         return CaseResult(
             case.case_id,
