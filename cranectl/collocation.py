@@ -177,8 +177,7 @@ class PointFunctions:
             values[k] = values[k] + z[3 * n + i]
             rates[k] = z[3 * n + m + i] / duration
         u = ca.vertcat(values[0], rates[0], values[1], rates[1], values[2], rates[2])
-        a_w, f_w = model.dynamics(q, v, u, p)
-        r = scale * (a_w @ a - f_w)
+        r = scale * model.residual(q, v, a, u, p)
         hess = ca.hessian(ca.dot(lam, r), z)[0]
         return PointFunctions(
             residual=ca.Function("colloc_residual", [z, par], [r], ["z", "P"], ["r"]),

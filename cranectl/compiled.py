@@ -18,10 +18,11 @@ import subprocess
 import tempfile
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 
@@ -31,6 +32,7 @@ from cranectl.model import CraneModel
 __all__ = [
     "CACHE_ENV",
     "CFLAGS",
+    "STATE_ONLY",
     "BuildRecord",
     "CompileError",
     "build_library",
@@ -150,7 +152,10 @@ def build_library(name: str, functions: Sequence[ca.Function], directory: Path |
 
 
 def compile_functions(
-    name: str, functions: Sequence[ca.Function], directory: Path | None = None
+    name: str,
+    functions: Sequence[ca.Function],
+    directory: Path | None = None,
+    options: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> tuple[list[ca.Function], BuildRecord | None]:
     """The Functions loaded from their compiled library, or themselves (with one warning) if that fails.
 
@@ -162,6 +167,8 @@ def compile_functions(
         The Functions to compile; the returned list is in the same order (same names and signatures).
     directory : Path, optional
         Cache directory.
+    options : mapping, optional
+        Options of the loaded External, by Function name (e.g. `STATE_ONLY`).
 
     Returns
     -------
@@ -172,7 +179,8 @@ def compile_functions(
     try:
         record = build_library(name, functions, directory)
         t0 = time.perf_counter()
-        loaded = [ca.external(fn.name(), str(record.path)) for fn in functions]
+        extra = options or {}
+        loaded = [ca.external(fn.name(), str(record.path), dict(extra.get(fn.name(), {}))) for fn in functions]
         record = replace(record, load_s=time.perf_counter() - t0)
     except (CompileError, RuntimeError, OSError) as err:
         kind = type(err).__name__
@@ -184,35 +192,39 @@ def compile_functions(
     return loaded, record
 
 
-def ode_jacobian(model: CraneModel) -> tuple[ca.Function, ca.Function]:
-    """The model's ODE and its exact Jacobian in the layout CasADi's External expects (``jac_crane_ode``).
+# The integrators need d xdot / dx only; declaring u and p non-differentiable ('#u', '#p' in the signature)
+# spares the 6 + n_p Jacobian columns of u and p, two thirds of the Jacobian's cost for the reference crane.
+STATE_ONLY = {"is_diff_in": [True, False, False]}
 
-    With w'' = A^-1 F and v = w'' held fixed, d w''/dz = A^-1 d(F - A v)/dz for z = (x, u, p): one reverse-mode
-    SX Jacobian of the 16-vector F - A v (about 8 times the cost of F) and a solve with 1 + 2n + 6 + n_p columns,
-    instead of CasADi differentiating through the LDL^T solve (dA/dq is a 16 x 16 x 16 array).
+
+def ode_jacobian(model: CraneModel) -> tuple[ca.Function, ca.Function]:
+    """The model's ODE and its exact state Jacobian in the layout CasADi's External expects (``jac_crane_ode``).
+
+    With w'' = A^-1 F and v = w'' held fixed, d w''/dx = A^-1 d(F - A v)/dx for x = (q, q'): one SX Jacobian of
+    the 16-vector F - A v and a solve with 2n columns, instead of CasADi differentiating through the LDL^T solve
+    (dA/dq is a 16 x 16 x 16 array). The ODE is for integrators: call it with the options `STATE_ONLY`, so that
+    u and p are not differentiable (their Jacobian blocks are structurally empty).
 
     Returns
     -------
     ode : (x, u, p) -> xdot, named ``crane_ode``
-    jac : (x, u, p, out_xdot) -> (d xdot/dx, d xdot/du, d xdot/dp), named ``jac_crane_ode``
+    jac : (x, u, p, out_xdot) -> (d xdot/dx, [], []), named ``jac_crane_ode``
     """
     n, n_u, n_p = model.coords.n, model.n_inputs, model.params.size
     q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
     u, p, v = ca.SX.sym("u", n_u), ca.SX.sym("p", n_p), ca.SX.sym("v", n)
     a_sx, f_sx = model.dynamics(q, qd, u, p)
-    residual_jac = ca.jacobian(f_sx - a_sx @ v, ca.vertcat(q, qd, u, p))
+    residual_jac = ca.jacobian(f_sx - a_sx @ v, ca.vertcat(q, qd))
     core = ca.Function("crane_ode_jac_core", [q, qd, u, p, v], [a_sx, residual_jac])
 
     x, um, pm = ca.MX.sym("x", 2 * n), ca.MX.sym("u", n_u), ca.MX.sym("p", n_p)
     xdot = ca.MX.sym("out_xdot", 2 * n)
     a_mx, jac_res = core(x[:n], x[n:], um, pm, xdot[n:])
     lower = ca.solve(a_mx, jac_res, "ldl")
-    upper = ca.horzcat(ca.MX(n, n), ca.MX.eye(n), ca.MX(n, n_u + n_p))
-    full = ca.vertcat(upper, lower)
     jac = ca.Function(
         "jac_crane_ode",
         [x, um, pm, xdot],
-        [full[:, : 2 * n], full[:, 2 * n : 2 * n + n_u], full[:, 2 * n + n_u :]],
+        [ca.vertcat(ca.horzcat(ca.MX(n, n), ca.MX.eye(n)), lower), ca.MX(2 * n, n_u), ca.MX(2 * n, n_p)],
         ["x", "u", "p", "out_xdot"],
         ["jac_xdot_x", "jac_xdot_u", "jac_xdot_p"],
     )
@@ -231,7 +243,8 @@ def compiled_model(
     ode, jac = ode_jacobian(model)
     structure = model.structure
     label = f"crane_ode{'_jac' if jacobian else ''}_f{structure.n_feet}_y{structure.modes_y}_z{structure.modes_z}"
-    funcs, record = compile_functions(label, [ode, jac] if jacobian else [ode], directory)
+    options = {"crane_ode": STATE_ONLY} if jacobian else None
+    funcs, record = compile_functions(label, [ode, jac] if jacobian else [ode], directory, options)
     if record is None:
         return (with_ode_jacobian(model) if jacobian else model), None
     return replace(model, ode=funcs[0]), record
@@ -247,7 +260,12 @@ def with_ode_jacobian(model: CraneModel) -> CraneModel:
     ode, jac = ode_jacobian(model)
     x, u, p = ode.mx_in()
     custom = ca.Function(
-        "crane_ode", [x, u, p], [ode(x, u, p)], ["x", "u", "p"], ["xdot"], {"custom_jacobian": jac, "jac_penalty": 0}
+        "crane_ode",
+        [x, u, p],
+        [ode(x, u, p)],
+        ["x", "u", "p"],
+        ["xdot"],
+        {"custom_jacobian": jac, "jac_penalty": 0, **STATE_ONLY},
     )
     return replace(model, ode=custom)
 

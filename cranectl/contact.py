@@ -62,8 +62,11 @@ def contact_functions(model: CraneModel) -> ContactFunctions:
     m_l, g = p[par_idx("m_L")], p[par_idx("g")]
     mu = p[par_idx("mu")]
     xdot_air = model.ode(x, u, p)
-    acc = xdot_air[n + load.start : n + load.stop]
-    rope = m_l * acc + ca.vertcat(0, 0, m_l * g)  # the load block of A_w is m_L I
+    # The load block of A_w is m_L I, so the rope's pull on the load is m_L (a_L + g e_z): the "load_force"
+    # output, without the linear solve of the ODE (the events are evaluated at every output sample).
+    xs, us, ps = (ca.SX.sym(name, f.size1()) for name, f in zip("xup", (x, u, p), strict=True))
+    pull_sx = model.outputs(x=xs, u=us, p=ps)["load_force"]
+    rope = ca.Function("load_force", [xs, us, ps], [pull_sx])(x, u, p)
     r_z = m_l * g - rope[2]
     v_xy = x[n + load.start : n + load.start + 2]
     speed = ca.norm_2(v_xy)
@@ -97,11 +100,11 @@ def contact_functions(model: CraneModel) -> ContactFunctions:
         [ca.vertcat(z_load - p[par_idx("z_g")], r_z, mu * r_z - ca.norm_2(pull), speed - V_STOP)],
         names,
         ["events"],
-    )
+    ).expand()  # no linear solve in it: as SX, the VM evaluates it at every output sample in a few microseconds
     along = v_xy / ca.fmax(speed, 1e-300)
     deceleration = ca.Function(
         "slide_deceleration", args, [(mu * r_z - ca.dot(pull, along)) / m_l], names, ["deceleration"]
-    )
+    ).expand()
     return ContactFunctions(ode=odes, events=events, deceleration=deceleration)
 
 

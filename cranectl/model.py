@@ -16,6 +16,8 @@ angle and rate, commanded (unstressed) cylinder length (m) and rate. State x = (
 Energies (section 2): kinetic energy of the chassis, upper structure and rigid jib part from their homogeneous
 transformations, E = 1/2 tr(B' J-hat B'^T) (eq. 2.3); of the flexible jib from r = B_03 (x, S_y eta_y, S_z eta_z)
 (eq. 2.7) with the modal inertia integrals; of the two cylinder masses, the drum and the load as particles.
+They enter as mass elements of `cranectl.lagrange` (A_w = sum J^T M J), the same equations as differentiating
+E twice with half the operations.
 Potential energy: gravity of every mass (eqs. 2.4, 2.9, 2.11), the 12 support springs (2.4), jib bending (2.10),
 cylinder (2.12), rope (2.13), slewing and hoist drives (2.14, 2.15). Dissipation: supports, cylinder, drives.
 The rope is limp and unilateral: its spring acts only when stretched, and its damping force is a non-potential
@@ -38,7 +40,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 
 from cranectl.kinematics import apply, pseudo_inertia, rot_x, rot_y, rot_z, time_derivative, transl
-from cranectl.lagrange import equations_of_motion
+from cranectl.lagrange import MassElement, equations_of_motion, particle, rigid_body
 from cranectl.params import ParameterLayout, Structure
 
 __all__ = ["INPUT_NAMES", "OUTPUT_SHAPES", "CoordinateLayout", "CraneModel", "build_model"]
@@ -117,6 +119,8 @@ class CraneModel:
     params : ParameterLayout
     dynamics : ca.Function
         (q, qd, u, p) -> (A, F): mass matrix and right-hand side of A_w w'' = F.
+    residual : ca.Function
+        (q, qd, qdd, u, p) -> (r): A_w w'' - F for a given w'', without forming A_w (for the collocation).
     ode : ca.Function
         (x, u, p) -> (xdot): x = (w, w'), the linear solve done numerically (LDL^T).
     outputs : ca.Function
@@ -129,6 +133,7 @@ class CraneModel:
     coords: CoordinateLayout
     params: ParameterLayout = field(repr=False)
     dynamics: ca.Function = field(repr=False)
+    residual: ca.Function = field(repr=False)
     ode: ca.Function = field(repr=False)
     outputs: ca.Function = field(repr=False)
     build_s: float = 0.0
@@ -144,11 +149,6 @@ class CraneModel:
 
 def _sum_dot(a: ca.SX, b: ca.SX) -> ca.SX:
     return ca.SX(0) if a.numel() == 0 else ca.dot(a, b)
-
-
-def _rigid_kinetic(db: ca.SX, jhat: ca.SX) -> ca.SX:
-    # 1/2 tr(B' J B'^T) without forming the 4 x 4 product's transpose
-    return 0.5 * ca.sum1(ca.sum2((db @ jhat) * db))
 
 
 def build_model(structure: Structure) -> CraneModel:
@@ -175,9 +175,8 @@ def build_model(structure: Structure) -> CraneModel:
         return time_derivative(expr, q, qd)
 
     phi, psi, alpha = q[6], q[7], q[coords.index("alpha")]
-    eta, eta_d = q[coords.modal], qd[coords.modal]
+    eta = q[coords.modal]
     eta_y, eta_z = eta[:my], eta[my:]
-    eta_yd, eta_zd = eta_d[:my], eta_d[my:]
     r_load = q[coords.load]
     g = par["g"]
 
@@ -185,58 +184,49 @@ def build_model(structure: Structure) -> CraneModel:
     b1 = transl(q[0:3]) @ rot_z(q[5]) @ rot_y(q[4]) @ rot_x(q[3])
     b2 = b1 @ transl(par["o_2"]) @ rot_z(phi)
     b3 = b2 @ transl(par["h_3"]) @ rot_y(-psi)
-    db1, db2, db3 = d_dt(b1), d_dt(b2), d_dt(b3)
 
-    # Kinetic energy of the rigid bodies
+    # Inertia as mass elements (cranectl.lagrange), E = sum 1/2 r_e'^T M_e r_e', so A_w = sum J_e^T M_e J_e.
+    # Rigid bodies: E = 1/2 tr(B' J-hat B'^T) (eq. 2.3). The rigid and the flexible jib part share frame 3, and
+    # r = B_3 rho with rho = (x, S_y eta_y, S_z eta_z, 1) (eq. 2.7) is linear in the functions (x, y, z, 1, S_y, S_z)
+    # of the jib's points, with coefficients (the columns of B_3, B_3 e_y eta_y, B_3 e_z eta_z): the inertia of
+    # those coefficients is the constant matrix of the modal integrals int (x, y, z, 1, S_y, S_z)(...)^T dm.
     j1 = pseudo_inertia(par["m_1"], ca.SX.zeros(3), par["J_1"])
     j2 = pseudo_inertia(par["m_2"], par["r_c2"], par["J_2"])
     j3 = pseudo_inertia(par["m_3"], par["r_c3"], par["J_3"])
-    kinetic = _rigid_kinetic(db1, j1) + _rigid_kinetic(db2, j2) + _rigid_kinetic(db3, j3)
-
-    # Flexible jib: rho = (x, S_y eta_y, S_z eta_z, 1) in frame 3; J4 = int rho rho^T dm, Jc = int rho rho'^T dm
-    f_y, x_y, f_z, x_z, c_yz = par["f_y"], par["x_y"], par["f_z"], par["x_z"], par["c_yz"]
-    m_y1 = _sum_dot(x_y, eta_y)
-    m_z1 = _sum_dot(x_z, eta_z)
-    cross = ca.SX(0) if c_yz.numel() == 0 else eta_y.T @ c_yz @ eta_z
-    first = ca.vertcat(par["s_x"], _sum_dot(f_y, eta_y), _sum_dot(f_z, eta_z), par["m_4"])
-    j4 = ca.vertcat(
-        ca.horzcat(par["s_xx"], m_y1, m_z1, par["s_x"]),
-        ca.horzcat(m_y1, _sum_dot(eta_y, eta_y), cross, first[1]),
-        ca.horzcat(m_z1, cross, _sum_dot(eta_z, eta_z), first[2]),
-        first.T,
+    mz = structure.modes_z
+    zero_row = ca.SX(1, 4)
+    jib_rigid = j3 + ca.vertcat(
+        ca.horzcat(par["s_xx"], 0, 0, par["s_x"]), zero_row, zero_row, ca.horzcat(par["s_x"], 0, 0, par["m_4"])
     )
-    cross_yd = ca.SX(0) if c_yz.numel() == 0 else eta_z.T @ c_yz.T @ eta_yd
-    cross_zd = ca.SX(0) if c_yz.numel() == 0 else eta_y.T @ c_yz @ eta_zd
-    zero4 = ca.SX.zeros(4, 1)
-    col_y = ca.vertcat(_sum_dot(x_y, eta_yd), _sum_dot(eta_y, eta_yd), cross_yd, _sum_dot(f_y, eta_yd))
-    col_z = ca.vertcat(_sum_dot(x_z, eta_zd), cross_zd, _sum_dot(eta_z, eta_zd), _sum_dot(f_z, eta_zd))
-    jc = ca.horzcat(zero4, col_y, col_z, zero4)
-    kinetic += (
-        _rigid_kinetic(db3, j4)
-        + ca.trace(b3.T @ db3 @ jc)
-        + 0.5 * _sum_dot(eta_yd, eta_yd)
-        + 0.5 * _sum_dot(eta_zd, eta_zd)
+    jib_modal = ca.vertcat(
+        ca.horzcat(par["x_y"].T, par["x_z"].T), ca.SX(2, my + mz), ca.horzcat(par["f_y"].T, par["f_z"].T)
     )
+    modes = ca.blockcat([[ca.SX.eye(my), par["c_yz"]], [par["c_yz"].T, ca.SX.eye(mz)]])
+    jib_inertia = ca.blockcat([[jib_rigid, jib_modal], [jib_modal.T, modes]])
+    jib_coords = ca.vertcat(ca.vec(b3[:3, :]), ca.vec(b3[:3, 1] @ eta_y.T), ca.vec(b3[:3, 2] @ eta_z.T))
 
     # Particles: cylinder barrel and rod, load; the drum's reduced inertia
     pivot_a = apply(b2, par["a_s"])
     pivot_b = apply(b3, par["b_s"])
     r_s1 = pivot_a + par["f_s1"] * (pivot_b - pivot_a)
     r_s0 = pivot_a + par["f_s0"] * (pivot_b - pivot_a)
-    v_s1, v_s0, v_load = d_dt(r_s1), d_dt(r_s0), qd[coords.load]
-    kinetic += 0.5 * (
-        par["m_s1"] * ca.dot(v_s1, v_s1)
-        + par["m_s0"] * ca.dot(v_s0, v_s0)
-        + par["m_L"] * ca.dot(v_load, v_load)
-        + par["J_d"] * qd[coords.index("alpha")] ** 2
-    )
+    alpha_coord = q[coords.index("alpha")]
+    inertia = [
+        rigid_body(b1, j1),
+        rigid_body(b2, j2),
+        MassElement(jib_coords, ca.kron(jib_inertia, ca.SX.eye(3))),
+        particle(r_s1, par["m_s1"]),
+        particle(r_s0, par["m_s0"]),
+        particle(r_load, par["m_L"]),
+        MassElement(alpha_coord, par["J_d"]),
+    ]
 
     # Gravity (eqs. 2.4, 2.9, 2.11): z of the first moment of every body
     gravity = g * (
         par["m_1"] * q[2]
         + (b2 @ j2[:, 3])[2]
         + (b3 @ j3[:, 3])[2]
-        + (b3 @ first)[2]
+        + (b3 @ ca.vertcat(par["s_x"], _sum_dot(par["f_y"], eta_y), _sum_dot(par["f_z"], eta_z), par["m_4"]))[2]
         + par["m_s1"] * r_s1[2]
         + par["m_s0"] * r_s0[2]
         + par["m_L"] * r_load[2]
@@ -290,7 +280,7 @@ def build_model(structure: Structure) -> CraneModel:
     q_rope = -damping_force * ca.gradient(stretch, q)
 
     potential = gravity + v_support + v_jib + v_drives + v_cyl + v_rope
-    eom = equations_of_motion(q, qd, kinetic, potential, d_support + d_drives + d_cyl, q_rope, inputs=[u])
+    eom = equations_of_motion(q, qd, inertia, potential, d_support + d_drives + d_cyl, q_rope, inputs=[u])
 
     dynamics = ca.Function(
         "crane_dynamics",
@@ -298,6 +288,13 @@ def build_model(structure: Structure) -> CraneModel:
         [eom.mass_matrix, eom.rhs],
         ["q", "qd", "u", "p"],
         ["A", "F"],
+    )
+    residual = ca.Function(
+        "crane_residual",
+        [q, qd, eom.qdd, u, p],
+        [eom.residual],
+        ["q", "qd", "qdd", "u", "p"],
+        ["r"],
     )
 
     x = ca.vertcat(q, qd)
@@ -322,7 +319,7 @@ def build_model(structure: Structure) -> CraneModel:
         "cylinder_force": cyl_force,
         "eta_s": cyl_force / par["S_s_ref"],
         "load_force": -rope_force * unit,
-        "kinetic_energy": kinetic,
+        "kinetic_energy": eom.kinetic,
         "potential_energy": potential,
     }
     names = list(OUTPUT_SHAPES)
@@ -344,6 +341,7 @@ def build_model(structure: Structure) -> CraneModel:
         coords=coords,
         params=layout,
         dynamics=dynamics,
+        residual=residual,
         ode=ode,
         outputs=outputs,
         build_s=time.perf_counter() - t_start,

@@ -244,6 +244,14 @@ class _Stepper:
             self.n_steps += n_samples * round(dt / self.opts.step)
         return out
 
+    def events(self, states: np.ndarray, inputs: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Event values (k, 4) at k states (k, 2n) with their inputs (k, 6)."""
+        key = ("events", states.shape[0])
+        if key not in self._cache:
+            # building the map costs about 20 ms, as much as integrating 10 s of the reference case
+            self._cache[key] = self.contact.events.map(states.shape[0])
+        return np.array(self._cache[key](states.T, inputs.T, p)).T
+
     def span(self, mode: int, x0: np.ndarray, t0: float, t1: float, p: np.ndarray) -> np.ndarray:
         """State at t1 from x0 at t0 (0 < t1 - t0 <= one output step), for event location."""
         length = t1 - t0
@@ -439,7 +447,7 @@ def simulate(
             status = "diverged"
             message = f"the state became non-finite or unbounded near t = {t_grid[i] + dt:.3f} s"
             break
-        ev = np.array(contact.events.map(count)(block.T, u_grid[i + 1 : i + 1 + count].T, p)).T
+        ev = stepper.events(block, u_grid[i + 1 : i + 1 + count], p)
         prev = np.vstack([np.array(contact.events(states[i], u_grid[i], p)).ravel(), ev[:-1]])
         hit = next((j for j in range(count) if _watched_crossing(prev[j], ev[j], mode)), None)
         if hit is None:

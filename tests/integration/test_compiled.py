@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cranectl import compiled
-from cranectl.compiled import build_library, cache_dir, compile_functions, ode_jacobian
+from cranectl.compiled import build_library, cache_dir, compile_functions, ode_jacobian, with_ode_jacobian
 from cranectl.crane import Crane, manoeuvre_drives
 from cranectl.problem import Problem
 from cranectl.simulate import SimulationOptions, simulate
@@ -66,13 +66,15 @@ def test_ode_jacobian_matches_casadi_ad(reference_crane: Crane) -> None:
     u = np.array([0.2, 0.05, 0.1, -0.02, static.l0 + 0.01, 0.003])
     p = np.asarray(static.p, float)
     xdot = ode(x, u, p)
-    ours = [np.array(block) for block in jac(x, u, p, xdot)]
+    jac_x = np.array(jac(x, u, p, xdot)[0])
     xs, us, ps = ode.mx_in()
-    ad = ca.Function("ad", [xs, us, ps], [ca.jacobian(model.ode(xs, us, ps), ca.vertcat(xs, us, ps))])
+    ad = ca.Function("ad", [xs, us, ps], [ca.jacobian(model.ode(xs, us, ps), xs)])
     reference = np.array(ad(x, u, p))
-    mine = np.hstack(ours)
-    scale = np.max(np.abs(reference))
-    assert np.max(np.abs(mine - reference)) < 1e-9 * scale
+    assert np.max(np.abs(jac_x - reference)) < 1e-9 * np.max(np.abs(reference))
+    # u and p are declared non-differentiable: their blocks are structurally empty, not wrong numbers
+    assert jac.sparsity_out(1).nnz() == 0 and jac.sparsity_out(2).nnz() == 0
+    fast = with_ode_jacobian(model).ode
+    assert [fast.is_diff_in(i) for i in range(3)] == [True, False, False]
 
 
 def _run(crane: Crane, problem: Problem, t_end: float, method: str, compiled_: bool) -> np.ndarray:

@@ -9,6 +9,7 @@ import pytest
 
 from cranectl.crane import Crane, build_crane, manoeuvre_drives
 from cranectl.drives import Hold, SampledDrive
+from cranectl.lagrange import equations_of_motion
 from cranectl.metrics import dominant_period
 from cranectl.problem import Problem, with_values
 from cranectl.simulate import DriveSet, SimulationOptions, simulate
@@ -133,3 +134,26 @@ def test_rk4_and_cvodes_agree_on_the_reference_case(reference_crane: Crane, refe
     assert rk4.success and bdf.success
     np.testing.assert_allclose(rk4.t, bdf.t)
     assert np.max(np.abs(rk4.outputs["load"] - bdf.outputs["load"])) < 1e-4
+
+
+def test_mass_elements_give_the_twice_differentiated_kinetic_energy(reference_crane: Crane) -> None:
+    """A_w = sum J^T M J and the convective forces against d2E/dq'2 and dE/dq - (d2E/dq' dq) q' of E itself."""
+    model, static = reference_crane.model, reference_crane.static
+    n = model.coords.n
+    q, qd = ca.SX.sym("q", n), ca.SX.sym("qd", n)
+    energy = model.outputs(x=ca.vertcat(q, qd), u=static.u, p=static.p)["kinetic_energy"]
+    by_energy = equations_of_motion(q, qd, energy, ca.SX(0))
+    reference = ca.Function("ref", [q, qd], [by_energy.mass_matrix, by_energy.rhs])
+    # without damping, F(q, q') - F(q, 0) is the velocity-dependent inertia force alone
+    p = np.array(static.p, float).ravel()
+    for name in ("b_h", "b_v", "b_TR", "b_TB", "b_S", "d_l"):
+        p[model.params.index(name)] = 0.0
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        w = static.x[:n] + 0.05 * rng.standard_normal(n)
+        wd = 0.3 * rng.standard_normal(n)
+        a_model, f_model = (np.array(v) for v in model.dynamics(w, wd, static.u, p))
+        f_still = np.array(model.dynamics(w, np.zeros(n), static.u, p)[1])
+        a_ref, f_ref = (np.array(v) for v in reference(w, wd))
+        np.testing.assert_allclose(a_model, a_ref, rtol=1e-10, atol=1e-9 * np.abs(a_ref).max())
+        np.testing.assert_allclose(f_model - f_still, f_ref, rtol=1e-8, atol=1e-9 * np.abs(f_ref).max())
