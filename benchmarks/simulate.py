@@ -162,7 +162,8 @@ def main() -> None:
 
     cache = tempfile.mkdtemp(prefix="cranectl-bench-")
     os.environ[compiled.CACHE_ENV] = cache  # a fresh cache: the first run pays code generation + compiler
-    print(f"compiled-library cache (fresh): {cache}, cc flags {' '.join(compiled.CFLAGS)}")
+    flags = " ".join((*compiled.NATIVE, *compiled.CFLAGS))
+    print(f"compiled-library cache (fresh): {cache}, cc flags -O2 (small) / -O1 (Jacobians) {flags}")
     cvodes = _cranectl_timing("CVODES rtol 1e-8 (C)", crane, drives, CVODES, repeats)
     cvodes_load = _cached_load_s(crane, jacobian=True)
     rk4 = _cranectl_timing("RK4 h = 1e-3 s (C)", crane, drives, RK4, repeats)

@@ -1,6 +1,6 @@
 """Model Functions as generated C, compiled once with the system's C compiler and cached on disk.
 
-A library is keyed by the SHA-256 of its generated C text, the compiler command and CasADi's version: the text
+A library is keyed by the SHA-256 of its generated C text, the compiler command, the CPU and CasADi's version: the text
 holds the model's structure (feet, jib modes, contact mode, RK4 step) but no parameter values, which stay the
 runtime input p, so one build serves every crane of the same structure. Libraries live in
 ``$CRANECTL_CACHE_DIR``, else ``$XDG_CACHE_HOME/cranectl``, else ``~/.cache/cranectl``.
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
@@ -32,6 +33,7 @@ from cranectl.model import CraneModel
 __all__ = [
     "CACHE_ENV",
     "CFLAGS",
+    "NATIVE",
     "STATE_ONLY",
     "BuildRecord",
     "CompileError",
@@ -47,8 +49,27 @@ __all__ = [
 
 CACHE_ENV = "CRANECTL_CACHE_DIR"
 CC_ENV = "CC"
-# -O1: as fast as -O2 on this straight-line code (measured) at half of gcc's time on the 177k-instruction Jacobian
-CFLAGS = ("-O1", "-shared", "-fPIC")
+CFLAGS = ("-shared", "-fPIC")
+# The host's vector units (AVX, FMA): RK4 of the reference case runs twice as fast (measured). The cache key holds
+# the CPU's identity, so a cache shared between machines never loads another CPU's code; a compiler that rejects
+# the flag gets the portable build.
+NATIVE = ("-march=native",)
+# gcc -O2 pays on the small ODE and RK4 libraries; on the Jacobians and Hessians (1-4 million characters of C)
+# it takes ten times as long as -O1 for about 10 % (measured), so those get -O1.
+SMALL_SOURCE = 500_000
+
+
+def _optimisation(source: str) -> tuple[str, ...]:
+    return ("-O2" if len(source) < SMALL_SOURCE else "-O1", *CFLAGS)
+
+
+def _cpu_identity() -> str:
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return f"{platform.machine()} {platform.processor()}"
+    lines = [line for line in text.splitlines() if line.startswith(("model name", "flags", "Features"))]
+    return f"{platform.machine()} " + " ".join(sorted(set(lines)))
 
 
 class CompileError(RuntimeError):
@@ -129,7 +150,9 @@ def build_library(name: str, functions: Sequence[ca.Function], directory: Path |
     except RuntimeError as err:
         raise CompileError(f"code generation of {name} failed: {err}") from err
     codegen_s = time.perf_counter() - t0
-    key = hashlib.sha256("\0".join([source, compiler, *CFLAGS, ca.__version__]).encode()).hexdigest()[:20]
+    flags = _optimisation(source)
+    identity = [source, compiler, *flags, *NATIVE, _cpu_identity(), ca.__version__]
+    key = hashlib.sha256("\0".join(identity).encode()).hexdigest()[:20]
     folder = directory if directory is not None else cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
     lib = folder / f"{name}-{key}.so"
@@ -140,9 +163,11 @@ def build_library(name: str, functions: Sequence[ca.Function], directory: Path |
         with tempfile.TemporaryDirectory(dir=folder) as tmp:
             src, out = Path(tmp) / f"{name}.c", Path(tmp) / f"{name}.so"
             src.write_text(source)
-            proc = subprocess.run(
-                [compiler, *CFLAGS, str(src), "-o", str(out), "-lm"], capture_output=True, text=True, check=False
-            )
+            for extra in (NATIVE, ()):
+                command = [compiler, *flags, *extra, str(src), "-o", str(out), "-lm"]
+                proc = subprocess.run(command, capture_output=True, text=True, check=False)
+                if proc.returncode == 0:
+                    break
             if proc.returncode != 0:
                 raise CompileError(f"{compiler} failed on {name}: {proc.stderr.strip()[-500:]}")
             os.replace(out, lib)
@@ -215,21 +240,17 @@ def ode_jacobian(model: CraneModel) -> tuple[ca.Function, ca.Function]:
     u, p, v = ca.SX.sym("u", n_u), ca.SX.sym("p", n_p), ca.SX.sym("v", n)
     a_sx, f_sx = model.dynamics(q, qd, u, p)
     residual_jac = ca.jacobian(f_sx - a_sx @ v, ca.vertcat(q, qd))
-    core = ca.Function("crane_ode_jac_core", [q, qd, u, p, v], [a_sx, residual_jac])
-
-    x, um, pm = ca.MX.sym("x", 2 * n), ca.MX.sym("u", n_u), ca.MX.sym("p", n_p)
-    xdot = ca.MX.sym("out_xdot", 2 * n)
-    a_mx, jac_res = core(x[:n], x[n:], um, pm, xdot[n:])
-    lower = ca.solve(a_mx, jac_res, "ldl")
+    diag, upper, order = ca.ldl(a_sx, True)
+    lower = ca.ldl_solve(residual_jac, diag, upper, order)
+    x, xdot = ca.vertcat(q, qd), ca.vertcat(ca.SX.sym("qd_out", n), v)
     jac = ca.Function(
         "jac_crane_ode",
-        [x, um, pm, xdot],
-        [ca.vertcat(ca.horzcat(ca.MX(n, n), ca.MX.eye(n)), lower), ca.MX(2 * n, n_u), ca.MX(2 * n, n_p)],
+        [x, u, p, xdot],
+        [ca.vertcat(ca.horzcat(ca.SX(n, n), ca.SX.eye(n)), lower), ca.SX(2 * n, n_u), ca.SX(2 * n, n_p)],
         ["x", "u", "p", "out_xdot"],
         ["jac_xdot_x", "jac_xdot_u", "jac_xdot_p"],
     )
-    ode = ca.Function("crane_ode", [x, um, pm], [model.ode(x, um, pm)], ["x", "u", "p"], ["xdot"])
-    return ode, jac
+    return model.ode, jac
 
 
 def compiled_model(

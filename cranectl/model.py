@@ -122,7 +122,7 @@ class CraneModel:
     residual : ca.Function
         (q, qd, qdd, u, p) -> (r): A_w w'' - F for a given w'', without forming A_w (for the collocation).
     ode : ca.Function
-        (x, u, p) -> (xdot): x = (w, w'), the linear solve done numerically (LDL^T).
+        (x, u, p) -> (xdot): x = (w, w'), solved by a symbolic sparse LDL^T of A_w.
     outputs : ca.Function
         (x, u, p) -> the named outputs of `OUTPUT_SHAPES`; `support_forces` (3 x n_feet) on the chassis, N.
     build_s : float
@@ -327,12 +327,13 @@ def build_model(structure: Structure) -> CraneModel:
     exprs.append(ca.horzcat(*support_forces))
     outputs = ca.Function("crane_outputs", [x, u, p], exprs, ["x", "u", "p"], [*names, "support_forces"])
 
-    xs, us, ps = ca.MX.sym("x", 2 * n), ca.MX.sym("u", u.numel()), ca.MX.sym("p", p.numel())
-    a_mx, f_mx = dynamics(xs[:n], xs[n:], us, ps)
+    # A symbolic LDL^T on A_w's sparsity (AMD order; no pivoting needed, A_w is positive definite): the ODE is
+    # straight-line SX code, cheaper in the VM and in C than a numeric factorisation called from MX
+    diag, upper, order = ca.ldl(eom.mass_matrix, True)
     ode = ca.Function(
         "crane_ode",
-        [xs, us, ps],
-        [ca.vertcat(xs[n:], ca.solve(a_mx, f_mx, "ldl"))],
+        [x, u, p],
+        [ca.vertcat(qd, ca.ldl_solve(eom.rhs, diag, upper, order))],
         ["x", "u", "p"],
         ["xdot"],
     )
