@@ -3,17 +3,18 @@
 Bodies and connectors (all in the inertial frame 0XYZ, Z up):
 
 - chassis: rigid body (Euler parameters) on 4 Cartesian spring-dampers (X, Y, Z at each foot = 12 supports);
-- upper structure: rigid body on a revolute joint about Z_1, with a torsional spring-damper whose offset and
-  velocity offset follow the commanded slewing angle phi_w(t) (updated before every time step);
+- upper structure: rigid body on a revolute joint about Z_1, with a torsional spring-damper to the commanded
+  slewing angle phi_w(t) (a torque user function evaluated at the time of every residual the integrator forms);
 - rigid jib part: rigid body on a revolute joint about Y_2 at the luffing hinge O_3;
 - luffing cylinder: a spring-damper between pivot A (upper structure) and B (rigid jib) of unstressed length l0;
   each cylinder mass is split between the two pivots so that its momentum and gravity are exact (see
   docs/verification.md);
 - flexible jib: geometrically exact 3D beam elements (Exudyn's own FEM, section data of the problem), clamped to
   the rigid jib at O_3, with the head mass as a point mass on the tip node;
-- rope: Exudyn's reeving system W - G - L (one rope over a point sheave at the deformed tip, stiffness EA/L and
-  damping d_l/L over its current length L), its drum end driven by the hoist drum's own coordinate (reduced
-  inertia, Kelvin-Voigt drive to alpha_w = 0), unilateral through the reeving system's regularisation force;
+- rope: Exudyn's reeving system W - G - L (one rope over a point sheave at the deformed tip, force
+  S = EA/L_0 (L - L_0) + d_l/L_0 (L' - L_0') with L_0 = l_u0 + r_d alpha its unstretched length, as cranectl's), its
+  drum end driven by the hoist drum's own coordinate (reduced inertia, Kelvin-Voigt drive to alpha_w = 0),
+  unilateral through the reeving system's regularisation force (S >= -10 N);
 - load: a mass point.
 
 The initial state is Exudyn's own static equilibrium (its static solver), started from the undeformed geometry at
@@ -234,12 +235,22 @@ def simulate_exudyn(
         inertia=upper_inertia, referencePosition=o2, referenceRotationMatrix=r2, gravity=gravity
     )
     mbs.CreateRevoluteJoint(itemNumbers=[chassis, upper], position=o2, axis=r2[:, 2], useGlobalFrame=True)
+    # The slewing drive: Kelvin-Voigt torque to phi_w(t), evaluated at the time of every residual the integrator
+    # forms (Exudyn's t is then the end of the step, where generalised alpha balances the forces)
+    k_slew, d_slew = problem.slewing_drive.stiffness, problem.slewing_drive.damping
+
+    def slew_torque(
+        mbs_: Any, t: float, item: int, rotation: float, rate: float, stiffness: float, damping: float, offset: float
+    ) -> float:
+        value, value_d, _ = drives.slew.evaluate(np.array([t]))
+        return k_slew * (rotation - (float(np.ravel(value)[0]) - phi0)) + d_slew * (rate - float(np.ravel(value_d)[0]))
+
     slew = mbs.CreateTorsionalSpringDamper(
         itemNumbers=[chassis, upper],
         position=o2,
         axis=r2[:, 2],
-        stiffness=problem.slewing_drive.stiffness,
-        damping=problem.slewing_drive.damping,
+        stiffness=k_slew,
+        damping=d_slew,
         offset=0.0,
         useGlobalFrame=True,
     )
@@ -370,21 +381,13 @@ def simulate_exudyn(
         "cylinder_force": sensor(cylinder, "object", ovt.ForceLocal),
     }
 
-    # The slewing drive: offset and velocity offset at the end of each implicit step
     step = opts.step
-
-    def pre_step(mbs_: Any, t: float) -> bool:
-        value, rate, _ = drives.slew.evaluate(np.array([t + step]))
-        mbs_.SetObjectParameter(slew, "offset", float(np.ravel(value)[0]) - phi0)
-        mbs_.SetObjectParameter(slew, "velocityOffset", float(np.ravel(rate)[0]))
-        return True
-
     mbs.Assemble()
     n_coordinates = len(mbs.systemData.GetODE2Coordinates())
 
     settings = exu.SimulationSettings()
-    settings.displayComputationTime = False
-    settings.displayStatistics = False
+    settings.show.computationTime = False
+    settings.show.statistics = False
     settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
     settings.staticSolver.numberOfLoadSteps = 10
     settings.staticSolver.stabilizerODE2term = 1.0
@@ -400,7 +403,8 @@ def simulate_exudyn(
     static_s = time.perf_counter() - t_static
     static_rope = float(np.ravel(mbs.GetObjectOutput(rope, ovt.ForceLocal))[0])
     static_cyl = -float(np.ravel(mbs.GetObjectOutput(cylinder, ovt.ForceLocal))[0])
-    mbs.SetPreStepUserFunction(pre_step)
+    # The drive acts from the first step on (the static state is at phi_w(0) = phi_0 with the default law)
+    mbs.SetObjectParameter(slew, "springTorqueUserFunction", slew_torque)
     build_s = time.perf_counter() - t_build - static_s
 
     n_steps = round(t_end / step)

@@ -59,6 +59,15 @@ def test_sway_period_is_the_pendulum_period(verification: Verification, referenc
     assert verification.row("load_sway").period_exudyn == pytest.approx(period, rel=0.02)
 
 
+def test_slewing_drive_acts_at_the_same_time_in_both_models(verification: Verification) -> None:
+    # The same phi_w(t) through the same stiff drive: the slewing angles agree to the drive's compliance, far
+    # below the 0.4 mrad that a drive evaluated one 2 ms step ahead (the former pre-step update) left.
+    c, e = verification.cranectl, verification.exudyn
+    during = c.t <= c.slew_end
+    phi_e = np.interp(c.t[during], e.t, np.ravel(e.outputs["phi"]))
+    assert np.max(np.abs(np.ravel(c.outputs["phi"])[during] - phi_e)) < 2e-5
+
+
 def test_load_path_during_slewing_within_2_cm(verification: Verification) -> None:
     assert verification.row("load_path").max_diff_slew < 0.02
 
