@@ -63,11 +63,14 @@ class ExudynOptions:
     Attributes
     ----------
     step : float
-        Time step of the implicit generalised-alpha integrator, s.
+        Time step of the implicit generalised-alpha integrator, s. The default is converged for the reference
+        case: 1 ms and 0.5 ms change the residual sway of the optimised profile by 0.002 mm (of 1.45 mm) and the
+        load path during the slew by 0.002 mm, at twice and four times the wall time (docs/verification.md).
     output_step : float
         Sampling interval of the results, s.
     spectral_radius : float
-        Spectral radius at infinity of generalised-alpha (1: no numerical damping), -.
+        Spectral radius at infinity of generalised-alpha (1: no numerical damping), -. 0.98 gives the same
+        results as 0.9 to 1e-4 mm; at 1 the undamped axial and shear modes of the stiff beam make Newton fail.
     elements : int or None
         Number of beam elements of the jib; None: the problem's `model.fem_elements`.
     """
@@ -238,12 +241,15 @@ def simulate_exudyn(
     # The slewing drive: Kelvin-Voigt torque to phi_w(t), evaluated at the time of every residual the integrator
     # forms (Exudyn's t is then the end of the step, where generalised alpha balances the forces)
     k_slew, d_slew = problem.slewing_drive.stiffness, problem.slewing_drive.damping
+    command = [math.nan, 0.0, 0.0]  # t, phi_w(t) - phi_0, phi_w'(t): the Newton iterations of a step share t
 
     def slew_torque(
         mbs_: Any, t: float, item: int, rotation: float, rate: float, stiffness: float, damping: float, offset: float
     ) -> float:
-        value, value_d, _ = drives.slew.evaluate(np.array([t]))
-        return k_slew * (rotation - (float(np.ravel(value)[0]) - phi0)) + d_slew * (rate - float(np.ravel(value_d)[0]))
+        if t != command[0]:
+            value, value_d, _ = drives.slew.evaluate(np.array([t]))
+            command[:] = [t, float(np.ravel(value)[0]) - phi0, float(np.ravel(value_d)[0])]
+        return k_slew * (rotation - command[1]) + d_slew * (rate - command[2])
 
     slew = mbs.CreateTorsionalSpringDamper(
         itemNumbers=[chassis, upper],
