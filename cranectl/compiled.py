@@ -256,7 +256,8 @@ def ode_jacobian(model: CraneModel) -> tuple[ca.Function, ca.Function]:
 def compiled_model(
     model: CraneModel, jacobian: bool = False, directory: Path | None = None
 ) -> tuple[CraneModel, BuildRecord | None]:
-    """A copy of `model` whose ``ode`` is compiled C (with its exact Jacobian if `jacobian`), or `model` itself.
+    """A copy of `model` whose ``ode`` and ``outputs`` are compiled C (with the ODE's exact state Jacobian if
+    `jacobian`), or `model` itself.
 
     The copy's ode is an External: it can be called and (with `jacobian`) differentiated once, but not
     code-generated into another library.
@@ -265,10 +266,11 @@ def compiled_model(
     structure = model.structure
     label = f"crane_ode{'_jac' if jacobian else ''}_f{structure.n_feet}_y{structure.modes_y}_z{structure.modes_z}"
     options = {"crane_ode": STATE_ONLY} if jacobian else None
-    funcs, record = compile_functions(label, [ode, jac] if jacobian else [ode], directory, options)
+    functions = [ode, model.outputs, jac] if jacobian else [ode, model.outputs]
+    funcs, record = compile_functions(label, functions, directory, options)
     if record is None:
         return (with_ode_jacobian(model) if jacobian else model), None
-    return replace(model, ode=funcs[0]), record
+    return replace(model, ode=funcs[0], outputs=funcs[1]), record
 
 
 def with_ode_jacobian(model: CraneModel) -> CraneModel:

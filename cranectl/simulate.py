@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -494,7 +494,7 @@ def simulate(
     wall = time.perf_counter() - wall0 - stepper.build_s
     keep = i + 1
     x_out, t_out, u_out = states[:keep], t_grid[:keep], u_grid[:keep]
-    outputs = _outputs(model, x_out, u_out, p)
+    outputs = _outputs(_fast_model(model, opts.compiled, opts.method == "cvodes")[0], x_out, u_out, p)
     return SimulationResult(
         t=t_out,
         states=x_out,
@@ -614,11 +614,12 @@ def _failure(err: RuntimeError, t: float) -> tuple[str, str]:
     return "solver error", f"the integrator failed after t = {t:.3f} s: {text.splitlines()[-1][:200]}"
 
 
-_CONTACT: dict[tuple[int, bool, bool], tuple[CraneModel, ContactFunctions]] = {}
+_CONTACT: dict[tuple[int, bool, bool], tuple[CraneModel, CraneModel, ContactFunctions]] = {}
 
 
-def _contact_cache(model: CraneModel, compiled: bool, jacobian: bool = False) -> ContactFunctions:
-    """Contact Functions of a model, on its compiled ODE (with the exact Jacobian for CVODES) if `compiled`."""
+def _fast_model(model: CraneModel, compiled: bool, jacobian: bool = False) -> tuple[CraneModel, ContactFunctions]:
+    """The model with compiled ODE and outputs (with the exact state Jacobian for CVODES) if `compiled`, and its
+    contact Functions."""
     key = (id(model), compiled, compiled and jacobian)
     hit = _CONTACT.get(key)
     if hit is None or hit[0] is not model:
@@ -626,9 +627,15 @@ def _contact_cache(model: CraneModel, compiled: bool, jacobian: bool = False) ->
             fast = compiled_model(model, jacobian=jacobian)[0]
         else:
             fast = with_ode_jacobian(model) if jacobian else model
-        hit = (model, contact_functions(fast))
+        # the contact Functions differentiate the load force: from the symbolic outputs, not the compiled ones
+        hit = (model, fast, contact_functions(replace(fast, outputs=model.outputs)))
         _CONTACT[key] = hit
-    return hit[1]
+    return hit[1], hit[2]
+
+
+def _contact_cache(model: CraneModel, compiled: bool, jacobian: bool = False) -> ContactFunctions:
+    """Contact Functions of a model, on its compiled ODE (with the exact Jacobian for CVODES) if `compiled`."""
+    return _fast_model(model, compiled, jacobian)[1]
 
 
 def _locate(
@@ -693,12 +700,21 @@ def _locate(
     return t0 + s * dt, x_s
 
 
+# Samples per evaluation of the outputs: building a map of 12,000 samples costs 0.25 s, one of 1,024 5 ms
+_OUTPUT_BLOCK = 1024
+
+
 def _outputs(model: CraneModel, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
-    fn = model.outputs.map(x.shape[0])
-    values = fn(x.T, u.T, p)
+    k = x.shape[0]
+    block = min(k, _OUTPUT_BLOCK)
+    fn = model.outputs.map(block)
+    pad = -k % block  # the last block repeats the last sample
+    xs = np.vstack([x, np.repeat(x[-1:], pad, axis=0)]).T
+    us = np.vstack([u, np.repeat(u[-1:], pad, axis=0)]).T
+    parts = [fn(xs[:, i : i + block], us[:, i : i + block], p) for i in range(0, k + pad, block)]
     out: dict[str, np.ndarray] = {}
-    for name, value in zip(model.outputs.name_out(), values, strict=True):
-        arr = np.array(value)
+    for j, name in enumerate(model.outputs.name_out()):
+        arr = np.hstack([np.array(part[j]) for part in parts])[:, : k * model.outputs.size2_out(j)]
         if name == "support_forces":
             out[name] = arr.reshape(3, x.shape[0], -1).transpose(1, 0, 2)
         elif arr.shape[0] == 1:
