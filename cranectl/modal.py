@@ -21,7 +21,15 @@ u_y, u_z        deflections (u_y: stiffness E I_z, u_z: E I_y)        m
 Phi_i(x)        i-th mass-normalised mode shape                       kg^-0.5
 omega_i         i-th circular eigenfrequency                          rad/s
 K, M            stiffness and consistent mass matrices (free DOFs)    N/m, kg (per DOF)
+G               int Phi' Phi'^T dx: the tip's axial foreshortening    kg^-1 m^-1
+                of the bent jib is 1/2 eta^T G eta
+G_m             int m_out(x) Phi' Phi'^T dx, m_out the mass beyond x  m^-1
+                (head incl.): the weight's foreshortening work
 ==============  ====================================================  ===============
+
+The foreshortening matrices are the geometric stiffness of second-order beam theory in modal coordinates: an
+axial compression P at the tip lowers the modal stiffness to diag(omega^2) - P G (Euler's buckling load is the
+smallest P that makes it singular), the jib's own weight along its axis by g_axial G_m.
 """
 
 from __future__ import annotations
@@ -230,6 +238,10 @@ class PlaneModes:
         Phi_i(L), kg^-0.5.
     tip_slope : numpy.ndarray, shape (m,)
         Phi_i'(L), kg^-0.5 m^-1.
+    foreshortening : numpy.ndarray, shape (m, m)
+        G = int Phi' Phi'^T dx, kg^-1 m^-1.
+    weight_foreshortening : numpy.ndarray, shape (m, m)
+        G_m = int m_out(x) Phi' Phi'^T dx with m_out(x) the mass beyond x incl. the head mass, m^-1.
     """
 
     omega: np.ndarray
@@ -239,6 +251,8 @@ class PlaneModes:
     x_moment: np.ndarray
     tip: np.ndarray
     tip_slope: np.ndarray
+    foreshortening: np.ndarray
+    weight_foreshortening: np.ndarray
 
     def __post_init__(self) -> None:
         for name, ndim in (
@@ -249,6 +263,8 @@ class PlaneModes:
             ("x_moment", 1),
             ("tip", 1),
             ("tip_slope", 1),
+            ("foreshortening", 2),
+            ("weight_foreshortening", 2),
         ):
             object.__setattr__(self, name, _readonly(getattr(self, name), name, ndim))
         m = self.omega.size
@@ -260,6 +276,9 @@ class PlaneModes:
         for name in ("first_moment", "x_moment", "tip", "tip_slope"):
             if getattr(self, name).shape != (m,):
                 raise ValueError(f"{name} must have shape ({m},)")
+        for name in ("foreshortening", "weight_foreshortening"):
+            if getattr(self, name).shape != (m, m):
+                raise ValueError(f"{name} must have shape ({m}, {m})")
 
     @property
     def n_modes(self) -> int:
@@ -385,7 +404,36 @@ def _mesh(length: float, sections: Sequence[Section], n_elements: int) -> tuple[
     return np.concatenate(nodes), np.concatenate(owner)
 
 
-def _plane_modes(k: np.ndarray, m_full: np.ndarray, x_nodes: np.ndarray, n_modes: int) -> PlaneModes:
+# Three-point Gauss rule on [0, 1]: exact for the degree-5 integrands m_out(x) Phi' Phi'^T of one element
+_GAUSS_XI = np.array([0.5 - math.sqrt(15.0) / 10.0, 0.5, 0.5 + math.sqrt(15.0) / 10.0])
+_GAUSS_W = np.array([5.0, 8.0, 5.0]) / 18.0
+
+
+def _foreshortening(
+    shapes: np.ndarray, x_nodes: np.ndarray, mass_per_length: np.ndarray, head_mass: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(G, G_m) of the nodal modal vectors `shapes` (free DOFs), by Gauss quadrature per element."""
+    m = shapes.shape[1]
+    full = np.vstack([np.zeros((2, m)), shapes])
+    h = np.diff(x_nodes)
+    beyond = head_mass + np.concatenate([np.cumsum((mass_per_length * h)[::-1])[::-1][1:], [0.0]])
+    g, g_m = np.zeros((m, m)), np.zeros((m, m))
+    for e in range(h.size):
+        slopes = _hermite_basis(_GAUSS_XI, np.full(3, h[e]), 1) @ full[2 * e : 2 * e + 4]  # (3, m)
+        m_out = beyond[e] + mass_per_length[e] * h[e] * (1.0 - _GAUSS_XI)
+        g += h[e] * np.einsum("p,pi,pj->ij", _GAUSS_W, slopes, slopes)
+        g_m += h[e] * np.einsum("p,pi,pj->ij", _GAUSS_W * m_out, slopes, slopes)
+    return g, g_m
+
+
+def _plane_modes(
+    k: np.ndarray,
+    m_full: np.ndarray,
+    x_nodes: np.ndarray,
+    n_modes: int,
+    mass_per_length: np.ndarray,
+    head_mass: float,
+) -> PlaneModes:
     """Lowest modes of K phi = omega^2 M phi; ``m_full`` still holds the clamped root DOFs."""
     m = m_full[2:, 2:]
     ndof = k.shape[0]
@@ -416,6 +464,7 @@ def _plane_modes(k: np.ndarray, m_full: np.ndarray, x_nodes: np.ndarray, n_modes
     r_r[0::2] = x_nodes - x_nodes[0]
     r_r[1::2] = 1.0
     m_free_rows = m_full[2:, :]
+    g, g_m = _foreshortening(vecs, x_nodes, mass_per_length, head_mass)
     return PlaneModes(
         omega=omega,
         x_nodes=x_nodes,
@@ -424,6 +473,8 @@ def _plane_modes(k: np.ndarray, m_full: np.ndarray, x_nodes: np.ndarray, n_modes
         x_moment=vecs.T @ (m_free_rows @ r_r),
         tip=vecs[ndof - 2, :],
         tip_slope=vecs[ndof - 1, :],
+        foreshortening=g,
+        weight_foreshortening=g_m,
     )
 
 
@@ -483,8 +534,8 @@ def jib_modes(
     ei_y = youngs_modulus * np.array([sections[i].I_y for i in owner])
     k_y, m_full = _assemble(x_nodes, mu, ei_z, head_mass)
     k_z, _ = _assemble(x_nodes, mu, ei_y, head_mass)
-    y = _plane_modes(k_y[2:, 2:], m_full, x_nodes, int(modes_y))
-    z = _plane_modes(k_z[2:, 2:], m_full, x_nodes, int(modes_z))
+    y = _plane_modes(k_y[2:, 2:], m_full, x_nodes, int(modes_y), mu, head_mass)
+    z = _plane_modes(k_z[2:, 2:], m_full, x_nodes, int(modes_z), mu, head_mass)
 
     mass = head_mass
     x_mom = head_mass * length

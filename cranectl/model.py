@@ -151,6 +151,10 @@ def _sum_dot(a: ca.SX, b: ca.SX) -> ca.SX:
     return ca.SX(0) if a.numel() == 0 else ca.dot(a, b)
 
 
+def _quad(matrix: ca.SX, v: ca.SX) -> ca.SX:
+    return ca.SX(0) if v.numel() == 0 else ca.dot(v, matrix @ v)
+
+
 def build_model(structure: Structure) -> CraneModel:
     """Build the crane's Functions for one structure (feet, jib modes); every value stays in p.
 
@@ -230,6 +234,8 @@ def build_model(structure: Structure) -> CraneModel:
         + par["m_s1"] * r_s1[2]
         + par["m_s0"] * r_s0[2]
         + par["m_L"] * r_load[2]
+        # second order: the weight along the jib axis works on the foreshortening of every point (m_out G_m)
+        - b3[2, 0] * 0.5 * (_quad(par["gm_y"], eta_y) + _quad(par["gm_z"], eta_z))
     )
 
     # Supports (eq. 2.4): three springs per foot along X, Y, Z, unstressed at q = (0, 0, z_10, 0, 0, 0)
@@ -264,7 +270,10 @@ def build_model(structure: Structure) -> CraneModel:
     cyl_force = -(par["c_S"] * cyl_delta + par["b_S"] * cyl_delta_d)
 
     # Rope W-G-L (eq. 2.13): massless, limp, unilateral; stiffness and damping of the actual working length
-    tip = apply(b3, ca.vertcat(par["L_w"], _sum_dot(par["t_y"], eta_y), _sum_dot(par["t_z"], eta_z)))
+    # Second-order theory (zero matrices for the paper's first-order jib): the bent jib's tip moves back along
+    # its axis by 1/2 eta^T G eta, so the rope's pull along the jib lowers the bending stiffness
+    foreshortening = 0.5 * (_quad(par["g_y"], eta_y) + _quad(par["g_z"], eta_z))
+    tip = apply(b3, ca.vertcat(par["L_w"] - foreshortening, _sum_dot(par["t_y"], eta_y), _sum_dot(par["t_z"], eta_z)))
     drum = apply(b2, par["w_d"])
     l_wg = ca.norm_2(tip - drum)
     l_gl = ca.norm_2(r_load - tip)

@@ -15,6 +15,8 @@ h_3, m_3, r_c3, J_3: luffing hinge O_3 in frame 2; rigid jib part mass, CoM in f
 L_w, m_4, s_x, s_xx: flexible jib length (m), mass incl. head (kg), int x dm (kg m), int x^2 dm (kg m^2)
 f_y, x_y, f_z, x_z: int S dm and int x S dm of the modes (kg^0.5, kg^0.5 m; mass-normalised modes)
 c_yz: int S_y S_z^T dm (-); w_y, w_z: modal circular frequencies (rad/s); t_y, t_z: mode values at the tip G (m/kg^0.5)
+g_y, g_z, gm_y, gm_z: foreshortening matrices int S' S'^T dx (1/(kg m)) and int m_out S' S'^T dx (1/m) of
+    second-order theory (`cranectl.modal`); zero for the paper's first-order jib
 a_s, b_s, c_S, b_S: cylinder pivots A (frame 2) and B (frame 3), stiffness (N/m), damping (N s/m)
 m_s1, f_s1, m_s0, f_s0: barrel and rod masses (kg) and CoM positions as fractions of AB from A
 w_d, EA, d_l, l_u0: drum W in frame 2 (m); rope axial stiffness (N), damping constant (N s), unstretched length (m)
@@ -103,6 +105,10 @@ def _entries(s: Structure) -> tuple[ParamEntry, ...]:
         e("w_z", (mz, 1), "rad/s"),
         e("t_y", (my, 1), "m/kg^0.5"),
         e("t_z", (mz, 1), "m/kg^0.5"),
+        e("g_y", (my, my), "1/(kg m)"),
+        e("g_z", (mz, mz), "1/(kg m)"),
+        e("gm_y", (my, my), "1/m"),
+        e("gm_z", (mz, mz), "1/m"),
         e("a_s", (3, 1), "m"),
         e("b_s", (3, 1), "m"),
         e("c_S", (1, 1), "N/m"),
@@ -208,6 +214,7 @@ def parameter_values(
     cylinder_force_ref : float
         Static cylinder force, the reference of eta_s, N (from statics).
     """
+    second = 1.0 if problem.model.second_order else 0.0
     ch, sup, up, jib, cyl = (
         problem.chassis,
         problem.supports,
@@ -248,6 +255,11 @@ def parameter_values(
         "w_z": modes.z.omega,
         "t_y": modes.y.tip,
         "t_z": modes.z.tip,
+        # first-order theory: no foreshortening (the same model structure, so the same compiled libraries)
+        "g_y": modes.y.foreshortening * second,
+        "g_z": modes.z.foreshortening * second,
+        "gm_y": modes.y.weight_foreshortening * second,
+        "gm_z": modes.z.weight_foreshortening * second,
         "a_s": cyl.pivot_upper,
         "b_s": cyl.pivot_jib,
         "c_S": cyl.stiffness,

@@ -499,11 +499,16 @@ class ModelOptions:
         Number of jib modes with deflection u_z4, -.
     fem_elements : int
         Number of beam elements of the modal analysis, -.
+    second_order : bool
+        Whether the jib's bending feels its axial load (second-order beam theory: the foreshortening of the bent
+        jib under the rope's pull at the tip and its own weight along the axis, see `cranectl.modal`). The
+        paper's model is first-order (False).
     """
 
     modes_y: int = 2
     modes_z: int = 2
     fem_elements: int = 24
+    second_order: bool = False
 
 
 @dataclass(frozen=True)
@@ -670,7 +675,7 @@ _SCHEMA: dict[str, tuple[str, ...]] = {
     # arrays of tables: the keys of one segment
     "hoisting": ("rope_change", "start", "duration", "profile"),
     "luffing": ("stroke", "start", "duration", "profile"),
-    "model": ("modes_y", "modes_z", "fem_elements"),
+    "model": ("modes_y", "modes_z", "fem_elements", "second_order"),
     "simulation": ("method", "step", "rtol", "atol", "output_step"),
     "optimization": (
         "n_coefficients",
@@ -1267,7 +1272,10 @@ def _model(t: _Table) -> ModelOptions:
         if n > 2 * fem:  # a bending plane of the clamped mesh has 2 DOFs per element
             raise t.error(name, f"must be <= {2 * fem}, the DOFs of one bending plane of the jib FEM (got {n})")
         modes[name] = n
-    return ModelOptions(fem_elements=fem, **modes)
+    second_order = t.data.get("second_order", d.second_order)
+    if not isinstance(second_order, bool):
+        raise t.error("second_order", f"must be true or false (got {_describe(second_order)})")
+    return ModelOptions(fem_elements=fem, second_order=second_order, **modes)
 
 
 def _simulation(t: _Table) -> SimulationOptions:
@@ -1674,6 +1682,7 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
             "modes_y": p.model.modes_y,
             "modes_z": p.model.modes_z,
             "fem_elements": p.model.fem_elements,
+            "second_order": p.model.second_order,
         },
         "simulation": {
             "method": p.simulation.method,

@@ -44,6 +44,29 @@ def test_exudyn_static_state_balances_the_load(reference_problem: Problem, refer
     assert load[2] == pytest.approx(reference_problem.initial.load_height, abs=5e-3)
 
 
+def test_second_order_jib_has_exudyns_static_tip(reference_problem: Problem) -> None:
+    """Exudyn's geometrically exact jib feels its axial load; cranectl's modal jib does with model.second_order.
+
+    Both with 6 + 6 modes (truncation below 0.01 mm here): the first-order jib's static tip is about 2 mm off
+    Exudyn's, the second-order one within 0.1 mm (the foreshortening under the rope's pull and the jib's weight).
+    """
+    pytest.importorskip("exudyn")
+    from cranectl.crane import build_crane
+    from cranectl.problem import with_values
+    from cranectl.verify.exudyn_model import simulate_exudyn
+
+    offsets = {}
+    for second_order in (False, True):
+        problem = with_values(reference_problem, model__second_order=second_order, model__modes_y=6, model__modes_z=6)
+        crane = build_crane(problem)
+        out = crane.model.outputs(crane.static.x, crane.static.u, crane.static.p)
+        tip = np.array(out[crane.model.outputs.name_out().index("tip")]).ravel()
+        run = simulate_exudyn(problem, manoeuvre_drives(problem), crane.static.l0, crane.static.l_u0, 0.01)
+        offsets[second_order] = float(np.linalg.norm(run.result.outputs["tip"][0] - tip))
+    assert offsets[False] > 1e-3
+    assert offsets[True] < 1e-4
+
+
 @pytest.mark.parametrize("output", ["eta", "load_sway", "chassis_z", "chassis_y", "chassis_rx"])
 def test_periods_agree(verification: Verification, output: str) -> None:
     row = verification.row(output)

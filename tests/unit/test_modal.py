@@ -467,3 +467,37 @@ def test_bad_beam_matrices_and_shape_inputs() -> None:
         pm.shape([17.0])
     with pytest.raises(ValueError, match="derivative"):
         pm.shape([1.0], derivative=3)
+
+
+def test_foreshortening_gives_eulers_buckling_load() -> None:
+    """diag(omega^2) - P G is singular at Euler's P_cr = pi^2 E I / (4 L^2) of a clamped-free column."""
+    e, i, mu, length = 2.1e11, 1e-4, 50.0, 10.0
+    modes = jib_modes(length, e, [Section(0.0, length, mu, i, i)], 0.0, 24, 48, 1)
+    p_cr = scipy.linalg.eigh(modes.y.stiffness(), modes.y.foreshortening, eigvals_only=True)[0]
+    assert p_cr == pytest.approx(math.pi**2 * e * i / (4.0 * length**2), rel=1e-6)
+
+
+def test_weight_foreshortening_gives_greenhills_self_weight_buckling() -> None:
+    """A column buckles under its own weight at mu g L^3 / (E I) = 7.8373 (Greenhill); with a head mass, the
+    critical g lies near Dunkerley's combination of the two loads, and below each alone."""
+    e, i, mu, length = 2.1e11, 1e-4, 50.0, 10.0
+    modes = jib_modes(length, e, [Section(0.0, length, mu, i, i)], 0.0, 24, 48, 1)
+    g_cr = scipy.linalg.eigh(modes.y.stiffness(), modes.y.weight_foreshortening, eigvals_only=True)[0]
+    assert g_cr == pytest.approx(7.8373 * e * i / (mu * length**3), rel=1e-4)
+    head = 300.0
+    loaded = jib_modes(length, e, [Section(0.0, length, mu, i, i)], head, 24, 48, 1)
+    g_both = scipy.linalg.eigh(loaded.y.stiffness(), loaded.y.weight_foreshortening, eigvals_only=True)[0]
+    g_head = math.pi**2 * e * i / (4.0 * length**2) / head
+    dunkerley = 1.0 / (1.0 / g_cr + 1.0 / g_head)
+    assert dunkerley < g_both < min(g_cr, g_head)
+    assert g_both == pytest.approx(dunkerley, rel=0.03)
+
+
+def test_foreshortening_of_a_deflected_tip_by_quadrature() -> None:
+    """1/2 eta^T G eta is the tip's axial shortening 1/2 int u'(x)^2 dx of the deflection Phi eta."""
+    modes = jib_modes(REF_LENGTH, E_STEEL, REF_SECTIONS, REF_HEAD, 24, 3, 2)
+    eta = np.array([0.4, -0.1, 0.05])
+    x = np.linspace(0.0, modes.length, 20001)
+    slope = modes.y.shape(x, derivative=1) @ eta
+    reference = 0.5 * np.sum(0.5 * (slope[1:] ** 2 + slope[:-1] ** 2) * np.diff(x))
+    assert 0.5 * eta @ modes.y.foreshortening @ eta == pytest.approx(reference, rel=1e-6)
