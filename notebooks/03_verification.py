@@ -136,19 +136,18 @@ print(
 # paths during the slew to millimetres. What is left is the difference between the two models, not an error of
 # either (details in `docs/verification.md`):
 #
-# 1. **Jib discretisation.** cranectl keeps two clamped Euler-Bernoulli modes per plane; Exudyn's beam mesh
-#    has every mode, shear and rotary inertia, axial and torsional flexibility. Modal truncation makes
-#    cranectl's jib slightly stiffer statically: Exudyn's tip sits about 2 mm lower and its load about 3 mm
-#    lower, which lengthens the pendulum by about 0.02 %, the period differences in the table.
-# 2. **Rope stiffness.** cranectl uses EA / l_u of the unstretched length, Exudyn's reeving system EA / L of
-#    the current one (0.4 % softer at the static stretch of about 6 cm).
+# 1. **Jib: second-order effects.** Exudyn's geometrically exact beam feels the jib's axial compression (the
+#    rope pulls the sheave towards the drum and the load) in its bending; cranectl's first-order modal jib, the
+#    paper's, does not. Exudyn's tip therefore sits about 2 mm lower and its load lower, which lengthens the
+#    pendulum by about 0.02 %, the period differences in the table. `[model] second_order = true` gives cranectl's
+#    jib that softening (the foreshortening of the bent jib); then the two models agree about 15 times closer.
+# 2. **Rope.** Both use the stiffness EA / l_u of the unstretched length; only the clipping of compression differs.
 # 3. **Cylinder masses.** cranectl places each cylinder mass at a fixed fraction of the cylinder; Exudyn splits
 #    it between the two pivots (exact momentum and gravity, a slightly different luffing inertia).
-# 4. **Slewing drive and integrators.** Exudyn updates the commanded slewing angle once per 2 ms step and
-#    integrates with generalised alpha (a little numerical damping of high beam modes); cranectl evaluates the
-#    drive continuously and integrates with CVODES (rtol 1e-8).
+# 4. **Integrators.** Exudyn integrates with generalised alpha (h = 2 ms, converged), cranectl with CVODES
+#    (rtol 1e-8); both evaluate the slewing drive at the solver's time.
 # 5. **Not in Exudyn:** the load-ground contact; the load stays in the air in this case.
 #
-# For a profile that leaves almost no sway (the optimum of notebook 02) the same model differences remain, of
-# the order of a millimetre: `docs/verification.md` reports 0.06 mm of residual sway in cranectl and 1.4 mm in
-# Exudyn for it.
+# For a profile that leaves almost no sway (the optimum of notebook 02) the first-order model difference is of
+# the order of a millimetre: `docs/verification.md` reports 0.04 mm of residual sway in cranectl and 1.45 mm in
+# Exudyn for it; with the second-order jib 0.045 mm against 0.10 mm.

@@ -106,6 +106,20 @@ def test_eta_within_2_percent(verification: Verification) -> None:
     assert abs(verification.row("eta").amplitude_ratio - 1.0) < 0.05
 
 
+def test_second_order_jib_agrees_with_exudyn_in_motion(reference_problem: Problem) -> None:
+    """With [model] second_order the first-order discrepancy (load path 4 mm, sway amplitude 0.4 %, eta 1.5 %
+    over 120 s, docs/verification.md) falls to a fraction: the jib's axial-load softening was the difference."""
+    pytest.importorskip("exudyn")
+    from cranectl.problem import with_values
+
+    problem = with_values(reference_problem, model__second_order=True)
+    second = run_verification(problem, manoeuvre_drives(problem), T_END)
+    assert second.row("load_path").max_diff_slew < 1e-3
+    assert abs(second.row("load_sway").amplitude_ratio - 1.0) < 1e-3
+    assert abs(second.row("eta").amplitude_ratio - 1.0) < 5e-3
+    assert abs(second.row("load_sway").period_ratio - 1.0) < 1e-4
+
+
 def test_writes_table_and_figures(verification: Verification, tmp_path: Path) -> None:
     paths = write_verification(verification, tmp_path, dpi=40)
     names = {p.name for p in paths}
