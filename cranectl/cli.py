@@ -35,7 +35,8 @@ from cranectl.optimize import (
     problem_targets,
 )
 from cranectl.plotting import insensitivity_figure, plot_figures, save_png
-from cranectl.problem import OPTIMIZATION_MODELS, Problem, ProblemError, default_problem_path, load_problem
+from cranectl.problem import Problem, ProblemError, default_problem_path, load_problem
+from cranectl.problem_schema import OPTIMIZATION_MODELS
 from cranectl.profile_csv import read_profile_csv, write_profile_csv
 from cranectl.results import atomic_output_dir, write_json, write_trajectory_csv
 from cranectl.robust import InsensitivityCurve, insensitivity, robust_scenarios

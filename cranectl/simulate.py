@@ -37,7 +37,7 @@ from cranectl.contact import (
 from cranectl.contact import initial_mode as _initial_mode
 from cranectl.drives import Drive, Hold
 from cranectl.model import CraneModel
-from cranectl.problem import MAX_OUTPUT_SAMPLES, MAX_RK4_SUBSTEPS
+from cranectl.problem_schema import MAX_OUTPUT_SAMPLES, MAX_RK4_SUBSTEPS
 from cranectl.statics import StaticState
 from cranectl.trajectory import SLIDE, ContactEvent, SimulationResult
 
@@ -130,6 +130,10 @@ class DriveSet:
         return np.column_stack(cols)
 
 
+_RK4_INTERVALS: dict[tuple[int, int, float, int, bool], tuple[ContactFunctions, ca.Function]] = {}
+_RK4_CHUNKS: dict[tuple[int, int], tuple[ca.Function, ca.Function]] = {}
+
+
 class _Stepper:
     """Integrates one contact mode over whole chunks of the output grid, or over an arbitrary interval."""
 
@@ -186,15 +190,23 @@ class _Stepper:
         else:
             k_sub = round(dt / self.opts.step)
             sample = self._rk4_interval(mode, dt, k_sub)
-            fn = sample.mapaccum("rk4_chunk", n_samples)
+            chunk_key = (id(sample), n_samples)
+            hit = _RK4_CHUNKS.get(chunk_key)
+            if hit is None or hit[0] is not sample:
+                hit = (sample, sample.mapaccum("rk4_chunk", n_samples))  # 0.1 s to build for 1,000 samples
+                _RK4_CHUNKS[chunk_key] = hit
+            fn = hit[1]
         self._cache[key] = fn
         self.build_s += time.perf_counter() - t_build
         return fn
 
     def _rk4_interval(self, mode: int, span: float, n_sub: int) -> ca.Function:
         """The (compiled) RK4 output interval of `_rk4_function`, one per (mode, span, n_sub)."""
-        key = ("interval", mode, span, n_sub)
-        if key not in self._cache:
+        # kept across runs (keyed by the mode ODEs, themselves cached per model): building and loading it again
+        # cost 0.12 s per run, a sixth of the run
+        key = (id(self._contact_vm), mode, span, n_sub, self.opts.compiled)
+        hit = _RK4_INTERVALS.get(key)
+        if hit is None or hit[0] is not self._contact_vm:
             fn = self._rk4_function(mode, span, n_sub)
             if self.opts.compiled:
                 label = f"rk4_m{mode}_n{self.n_x}_k{n_sub}"
@@ -202,8 +214,9 @@ class _Stepper:
                 fn = funcs[0]
                 if record is not None:
                     self.compile_s += record.codegen_s + record.compile_s + record.load_s
-            self._cache[key] = fn
-        return self._cache[key]
+            hit = (self._contact_vm, fn)
+            _RK4_INTERVALS[key] = hit
+        return hit[1]
 
     def _rk4_function(self, mode: int, span: float, n_sub: int) -> ca.Function:
         """One output interval of length `span` as n_sub RK4 steps: (x, U, p) -> x(t + span).

@@ -47,7 +47,8 @@ from typing import Any, BinaryIO
 
 from cranectl.drives import InfeasibleProfileError
 from cranectl.optimize import OBJECTIVES, OptimizationError, optimize_slew
-from cranectl.problem import OPTIMIZATION_MODELS, Problem, ProblemError, load_problem, read_toml, with_values
+from cranectl.problem import Problem, ProblemError, load_problem, read_toml, with_values
+from cranectl.problem_schema import OPTIMIZATION_MODELS
 from cranectl.results import atomic_write_bytes, atomic_write_text
 from cranectl.statics import StaticsError
 

@@ -170,7 +170,7 @@ def test_round_trip_with_optional_values(tmp_path: Path) -> None:
         ('profile = "cycloidal"', 'profile = "csv"'),
         ('# csv = "profiles/phi_w.csv"', 'csv = "profiles/phi_w.csv"'),
         ("# max_jerk = 0.1", "max_jerk = 0.1"),
-        ("fem_elements = 24", "fem_elements = 24\nsecond_order = true"),
+        ("second_order = false", "second_order = true"),
     )
     p = load_problem(path)
     assert p.model.second_order
@@ -276,7 +276,7 @@ def test_missing_table(tmp_path: Path) -> None:
         ("stiffness = 5.0e7", "stiffness = inf", "cylinder.stiffness", "finite"),
         ("rtol = 1.0e-8", "rtol = nan", "simulation.rtol", "finite"),
         ("modes_y = 2", "modes_y = 2.0", "model.modes_y", "integer"),
-        ("fem_elements = 24", 'fem_elements = 24\nsecond_order = "yes"', "model.second_order", "true or false"),
+        ("second_order = false", 'second_order = "yes"', "model.second_order", "true or false"),
         ('method = "cvodes"', 'method = "euler"', "simulation.method", '"rk4"'),
         ('name = "dut0203_slew90"', "name = 3", "meta.name", "string"),
     ],

@@ -225,6 +225,7 @@ OPTIONAL = {
     "model.modes_y",
     "model.modes_z",
     "model.fem_elements",
+    "model.second_order",
     "simulation",
     "optimization",
     "manoeuvre.start",
@@ -410,9 +411,9 @@ def mutate_wrong_type(data: st.DataObject) -> Mutation:
     doc = copy.deepcopy(base.doc)
     path = data.draw(st.sampled_from(base.all_paths), label="path")
     old = _get(doc, path)
-    if isinstance(old, bool):
-        raise AssertionError("the reference file has no booleans")
-    if isinstance(old, int):
+    if isinstance(old, bool):  # a switch: 0 / 1 or "true" are not booleans
+        choices = [st.integers(), st.floats(), _strings, _bad_lists, _tables, _dates]
+    elif isinstance(old, int):
         choices = [st.floats(allow_nan=False), _strings, st.booleans(), _bad_lists, _tables, _dates]
     elif isinstance(old, (float, str)):
         other = st.floats() if isinstance(old, str) else _strings
