@@ -598,14 +598,14 @@ def _run_verify(args: argparse.Namespace) -> int:
     if not exudyn_available():
         raise _UserError("'cranectl verify' needs Exudyn: pip install 'cranectl[verify]'")
     problem = load_problem(args.problem if args.problem is not None else default_problem_path())
-    _build_crane(problem)  # a crane that cannot stand is the user's error, named against the file, before Exudyn
+    crane = _build_crane(problem)  # a crane that cannot stand is the user's error, named against the file, first
     drives, _ = _drives(problem, args.profile)
     t_end = problem.manoeuvre.t_end if args.t_end is None else args.t_end
     if not (math.isfinite(t_end) and t_end >= drives.end):
         raise _UserError(f"--t-end must be at least the end of the slewing motion T = {drives.end:g} s, got {t_end:g}")
     out = args.out if args.out is not None else Path("out") / f"{problem.name}-verify"
     try:
-        verification = run_verification(problem, drives, t_end)
+        verification = run_verification(problem, drives, t_end, crane=crane)
     except RuntimeError as exc:  # a solver of either model failed
         raise _FailedRun(f"{exc}; no files written to {out}") from exc
     with atomic_output_dir(out) as tmp:

@@ -261,7 +261,7 @@ class _Stepper:
         """Event values (k, 4) at k states (k, 2n) with their inputs (k, 6)."""
         key = ("events", states.shape[0])
         if key not in self._cache:
-            # building the map costs about 20 ms, as much as integrating 10 s of the reference case
+            # one map per sample count, not one per chunk
             self._cache[key] = self.contact.events.map(states.shape[0])
         return np.array(self._cache[key](states.T, inputs.T, p)).T
 

@@ -71,8 +71,11 @@ def _rest_forces(model: CraneModel) -> ca.Function:
     return ca.Function("rest_forces", [q, u, p], [f])
 
 
-def _newton(residual: ca.Function, z0: np.ndarray, args: list, what: str) -> np.ndarray:
-    solver = ca.rootfinder("statics", "newton", residual, {"abstol": 1e-9, "max_iter": 50, "error_on_fail": False})
+def _rootfinder(residual: ca.Function) -> ca.Function:
+    return ca.rootfinder("statics", "newton", residual, {"abstol": 1e-9, "max_iter": 50, "error_on_fail": False})
+
+
+def _newton(solver: ca.Function, z0: np.ndarray, args: list, what: str) -> np.ndarray:
     z = np.array(solver(z0, *args)).ravel()
     stats = solver.stats()
     if not stats.get("success", False) or not np.all(np.isfinite(z)):
@@ -81,6 +84,22 @@ def _newton(residual: ca.Function, z0: np.ndarray, args: list, what: str) -> np.
             "check the geometry and the stiffnesses of the problem"
         )
     return z
+
+
+# One equilibrium solver per model: the optimiser's continuation calls it 20 times per target state, and building
+# it (the rest forces, their Jacobian, the rootfinder) costs ten times a solve.
+_EQUILIBRIUM: dict[int, tuple[CraneModel, ca.Function]] = {}
+
+
+def _equilibrium_solver(model: CraneModel) -> ca.Function:
+    hit = _EQUILIBRIUM.get(id(model))
+    if hit is None or hit[0] is not model:
+        n = model.coords.n
+        rest = _rest_forces(model)
+        z, us, ps = ca.SX.sym("z", n), ca.SX.sym("u", model.n_inputs), ca.SX.sym("p", model.params.size)
+        hit = (model, _rootfinder(ca.Function("g", [z, us, ps], [rest(z, us, ps)])))
+        _EQUILIBRIUM[id(model)] = hit
+    return hit[1]
 
 
 def static_equilibrium(model: CraneModel, u: np.ndarray, p: np.ndarray, guess: np.ndarray) -> np.ndarray:
@@ -95,11 +114,7 @@ def static_equilibrium(model: CraneModel, u: np.ndarray, p: np.ndarray, guess: n
     -------
     (n,) coordinates with F(w, 0, u, p) = 0
     """
-    n = model.coords.n
-    rest = _rest_forces(model)
-    z, us, ps = ca.SX.sym("z", n), ca.SX.sym("u", len(u)), ca.SX.sym("p", len(p))
-    g = ca.Function("g", [z, us, ps], [rest(z, us, ps)])
-    return _newton(g, np.asarray(guess, float), [u, p], "static equilibrium")
+    return _newton(_equilibrium_solver(model), np.asarray(guess, float), [u, p], "static equilibrium")
 
 
 def _initial_guess(model: CraneModel, problem: Problem, p: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -156,7 +171,7 @@ def static_state(model: CraneModel, problem: Problem, modes: JibModes) -> Static
         z[c.load][2] - target_z,
     )
     g = ca.Function("derived_statics", [z, ps], [residual])
-    sol = _newton(g, np.concatenate([q_guess, [l0_guess, l_u0_guess]]), [p], "derived static state")
+    sol = _newton(_rootfinder(g), np.concatenate([q_guess, [l0_guess, l_u0_guess]]), [p], "derived static state")
 
     q, l0, l_u0 = sol[:n], float(sol[n]), float(sol[n + 1])
     u[i_l] = l0

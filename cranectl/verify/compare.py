@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cranectl.crane import build_crane
+from cranectl.crane import Crane, build_crane
 from cranectl.metrics import dominant_period
 from cranectl.plotting import plot_figures
 from cranectl.problem import Problem
@@ -208,6 +208,7 @@ def run_verification(
     *,
     cranectl_options: SimulationOptions | None = None,
     exudyn_options: ExudynOptions | None = None,
+    crane: Crane | None = None,
 ) -> Verification:
     """Run cranectl (CVODES by default) and the Exudyn model on the same drives and compare them.
 
@@ -220,6 +221,8 @@ def run_verification(
         End of the simulated time, s (>= the slew end T).
     cranectl_options, exudyn_options : optional
         Integrator settings of each model; cranectl's default is CVODES with the problem's tolerances.
+    crane : Crane, optional
+        The problem's crane if already built (`cranectl.crane.build_crane`).
 
     Returns
     -------
@@ -227,7 +230,7 @@ def run_verification(
     """
     if not (math.isfinite(t_end) and t_end >= drives.end):
         raise ValueError(f"t_end must be at least the slew end T = {drives.end:g} s, got {t_end!r}")
-    crane = build_crane(problem)
+    crane = crane if crane is not None else build_crane(problem)
     s = problem.simulation
     c_opts = cranectl_options or SimulationOptions(method="cvodes", rtol=s.rtol, atol=s.atol, output_step=s.output_step)
     e_opts = exudyn_options or ExudynOptions(output_step=c_opts.output_step)
