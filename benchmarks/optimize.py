@@ -6,10 +6,11 @@ Usage: python benchmarks/optimize.py [--models full,reduced] [--modes vm,compile
 For each NLP model (full: elastic jib; reduced: rigid jib) and each evaluation mode (vm: CasADi's VM;
 compiled: the per-point Jacobian and Hessian as C) it prints the NLP build time (for compiled, including gcc
 when the library is not cached yet; --cold-cache uses an empty cache directory), the median Ipopt time of
-N cold solves of the reference case, the iterations, a warm re-solve for a 2000 kg load from the reference
-optimum (same NLP, no rebuild) and the residual sway of the optimum verified with the full model. --forms adds
-the other NLP forms on the full model in the VM (one solve each): time-optimal (20 mm bound), robust (rope
-+-10 %, three scenarios), slew with hoisting (120 intervals) and luffing alone.
+N cold solves of the reference case, the iterations, a cold solve and a warm re-solve for a 2000 kg load
+(warm: from the reference optimum's profile and multipliers; same NLP, no rebuild) and the residual sway of
+the optimum verified with the full model. --forms adds the other NLP forms on the full model in the VM (one
+solve each): time-optimal (20 mm bound), robust (rope +-10 %, three scenarios), slew with hoisting (120
+intervals) and luffing alone.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ def main() -> None:
     full = build_crane(problem)
     print(f"machine: os.cpu_count() = {os.cpu_count()}; {args.repeats} cold solves each, medians")
     head = f"{'model':8} {'mode':9} {'build s':>8} {'ipopt s':>8} {'iter':>5} {'build+ipopt':>11} "
-    print(head + f"{'warm re-solve s':>15} {'(iter)':>6} {'verified sway mm':>17}  status")
+    print(head + f"{'2000 kg cold s':>14} {'(iter)':>6} {'warm s':>7} {'(iter)':>6} {'verified sway mm':>17}  status")
     for model in args.models.split(","):
         for mode in args.modes.split(","):
             compiled = mode == "compiled"
@@ -52,13 +53,15 @@ def main() -> None:
                 optimize_slew(problem, model_choice=model, crane=full, compiled=compiled, verify=False).nlp.solve_s
                 for _ in range(args.repeats - 1)
             ]
+            cold = optimize_slew(heavier, model_choice=model, compiled=compiled, verify=False)
             warm = optimize_slew(heavier, model_choice=model, compiled=compiled, verify=False, guess=first.nlp)
             ipopt_s = statistics.median(solves)
             sway = first.metrics.residual_sway_m * 1e3 if first.metrics else float("nan")
             print(
                 f"{model:8} {mode:9} {first.build_s:8.2f} {ipopt_s:8.2f} {first.nlp.iterations:5d} "
-                f"{first.build_s + ipopt_s:11.2f} {warm.nlp.solve_s:15.2f} {warm.nlp.iterations:6d} {sway:17.4f}  "
-                f"{first.nlp.status} (first call with verification: {wall_first:.1f} s)"
+                f"{first.build_s + ipopt_s:11.2f} {cold.nlp.solve_s:14.2f} {cold.nlp.iterations:6d} "
+                f"{warm.nlp.solve_s:7.2f} {warm.nlp.iterations:6d} {sway:17.4f}  {first.nlp.status}, warm "
+                f"{warm.nlp.status} (first call with verification: {wall_first:.1f} s)"
             )
 
     if args.forms:

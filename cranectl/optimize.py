@@ -17,10 +17,14 @@ A_max : residual-sway bound of the time objective, m; imposed as E_res <= m_L g 
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import math
+import os
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from types import MappingProxyType
 
 import casadi as ca
@@ -63,24 +67,78 @@ class OptimizationError(RuntimeError):
     """The NLP could not be solved (Ipopt failed) or its profile could not be verified."""
 
 
+MU_STRATEGIES = ("adaptive", "monotone")
+
+
 @dataclass(frozen=True)
 class IpoptOptions:
-    """Ipopt settings: iteration limit, tolerance, whether to print its progress."""
+    """Ipopt settings.
+
+    Attributes
+    ----------
+    max_iter : iteration limit
+    tol : Ipopt's convergence tolerance (its scaled NLP error). The rounding floor of the dual infeasibility in
+        these NLPs is 3e-8 to 1e-7 (measured on the reference slew): with 1e-8 a warm re-solve that had converged
+        in 8 iterations wandered on that floor for 13 more and ended at "Solved_To_Acceptable_Level".
+    verbose : print Ipopt's iterations and timing
+    mu_strategy : "adaptive" (Ipopt's quality-function update of the barrier parameter) or "monotone" (Fiacco-
+        McCormick). On the reference slew, adaptive needs 15 iterations where monotone needs 27.
+    """
 
     max_iter: int = 200
-    tol: float = 1e-8
+    tol: float = 1e-7
     verbose: bool = False
+    mu_strategy: str = "adaptive"
+
+    def __post_init__(self) -> None:
+        if self.mu_strategy not in MU_STRATEGIES:
+            raise ValueError(f"mu_strategy must be one of {MU_STRATEGIES}, got {self.mu_strategy!r}")
+        if self.max_iter < 1 or not self.tol > 0:
+            raise ValueError(f"Ipopt needs max_iter >= 1 and tol > 0, got {self.max_iter} and {self.tol}")
 
     def as_dict(self) -> dict:
         return {
             "ipopt.max_iter": self.max_iter,
             "ipopt.tol": self.tol,
             "ipopt.print_level": 5 if self.verbose else 0,
+            "ipopt.print_timing_statistics": "yes" if self.verbose else "no",
             "ipopt.sb": "yes",
+            "ipopt.mu_strategy": self.mu_strategy,
             "ipopt.linear_solver": "mumps",
             "ipopt.mumps_pivtol": 1e-4,
+            # MUMPS' own row/column scaling cost a fifth of each factorisation and bought no iteration here
+            "ipopt.mumps_scaling": 0,
+            # no least-squares estimate of the starting multipliers: a factorisation of its own (0.15 s of the
+            # reduced NLP's 1.1 s) that saved no iteration on any NLP form here
+            "ipopt.constr_mult_init_max": 0.0,
             "print_time": self.verbose,
         }
+
+
+@functools.cache
+def _serial_casadi_blas() -> None:
+    """Load CasADi's OpenBLAS, the one its MUMPS calls, with a single thread, before Ipopt's plugin loads it.
+
+    MUMPS' dense fronts in these KKT systems have about 150 rows; a second BLAS thread only spins. On 2 cores it
+    doubled the CPU time of the reduced NLP's solve (mostly system time) and made it 1.4x slower. OpenBLAS reads
+    OPENBLAS_NUM_THREADS once, when it is loaded, so the variable is set for the load alone. The library is
+    CasADi's own copy: NumPy's and SciPy's BLAS are untouched. Where it is absent (not a Linux wheel), or was
+    loaded already, nothing changes.
+    """
+    path = Path(ca.__file__).parent / "libcasadi-tp-openblas.so"
+    if not path.exists():
+        return
+    before = os.environ.get("OPENBLAS_NUM_THREADS")
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    try:
+        ctypes.CDLL(str(path))
+    except OSError:
+        pass
+    finally:
+        if before is None:
+            del os.environ["OPENBLAS_NUM_THREADS"]
+        else:
+            os.environ["OPENBLAS_NUM_THREADS"] = before
 
 
 @dataclass(frozen=True)
@@ -190,7 +248,17 @@ class SlewOptimizer:
         self.tr: SlewTranscription = transcribe_slew(
             model, spline, collocation, jerk_weight, with_jerk_limit, point, form
         )
-        self.solver = ca.nlpsol("slew", "ipopt", self.tr.nlp, {**ipopt.as_dict(), **self.tr.derivatives})
+        _serial_casadi_blas()
+        options = {**ipopt.as_dict(), **self.tr.derivatives}
+        self.solver = ca.nlpsol("slew", "ipopt", self.tr.nlp, options)
+        # The same NLP in an Ipopt that keeps given multipliers and pushes the start only 1e-9 off its bounds (the
+        # barrier parameter still starts from its default and adapts); it costs 10 ms more to build.
+        warm = {
+            "ipopt.warm_start_init_point": "yes",
+            "ipopt.warm_start_bound_push": 1e-9,
+            "ipopt.warm_start_mult_bound_push": 1e-9,
+        }
+        self.warm_solver = ca.nlpsol("slew_warm", "ipopt", self.tr.nlp, {**options, **warm})
         self.with_jerk_limit = with_jerk_limit
         self.build_s = time.perf_counter() - t0
 
@@ -214,7 +282,8 @@ class SlewOptimizer:
             T (s); with a free T, the initial guess of T.
         guess : Drive or NlpSolution, optional
             Initial guess of the slewing profile, or an earlier solution (warm start through its profiles,
-            simulated with this call's parameters to initialise the states). Default: cycloidal profiles.
+            simulated with this call's parameters to initialise the states; a solution of this same NLP also
+            starts the multipliers, in Ipopt's warm-start mode). Default: cycloidal profiles.
         max_sway : float, optional
             Time-optimal form only (required there): the bound on each scenario's residual sway, m, imposed as
             E_s - V_ref_s <= m_L g max_sway^2 / (2 l_GL): the residual energy could never swing the load
@@ -291,10 +360,15 @@ class SlewOptimizer:
             drives = {"slew": guess} if guess is not None and "slew" in targets else {}
         x0 = self._initial_guess(statics, targets, drives, duration)
         args = {"p": par, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "x0": x0}
+        solver = self.solver
+        if isinstance(guess, NlpSolution) and guess.lam_g.size == tr.n_g and guess.lam_x.size == tr.n_w:
+            # a solution of this NLP: its multipliers start the warm solver (the states stay re-simulated)
+            solver = self.warm_solver
+            args |= {"lam_g0": guess.lam_g, "lam_x0": guess.lam_x}
         t0 = time.perf_counter()
-        sol = self.solver(**args)
+        sol = solver(**args)
         solve_s = time.perf_counter() - t0
-        stats = self.solver.stats()
+        stats = solver.stats()
         w = np.array(sol["x"]).ravel()
         t_opt = float(w[tr.index_time]) if tr.index_time is not None else duration
         nominal = statics[0]

@@ -30,7 +30,6 @@
 import io
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from IPython.display import Image, Markdown, display
@@ -42,7 +41,7 @@ from cranectl.crane import Crane, build_crane, manoeuvre_drives
 from cranectl.drives import Trapezoid
 from cranectl.limits import check_limits
 from cranectl.metrics import compute_metrics
-from cranectl.optimize import IpoptOptions, optimize_slew
+from cranectl.optimize import optimize_slew
 from cranectl.plotting import figure
 from cranectl.problem import load_default_problem, with_values
 from cranectl.simulate import SimulationOptions, simulate
@@ -214,38 +213,18 @@ show(figure("fig09_eta", {"optimised": runs["optimised"], "cycloidal": runs["cyc
 #
 # To keep the notebook quick these studies use 30 collocation intervals instead of 60 and verify over 60 s.
 #
-# Warm start: `guess=` an earlier `NlpSolution` starts Ipopt from that optimum's profile, re-simulated on the
-# changed crane. Measured on these cases (both starts, Ipopt options below), it saved iterations for the
-# small changes, T = 14 s (9 instead of 15) and the 4 m longer rope (13 instead of 17), and cost iterations
-# for the others (the 6 m shorter rope: 46 instead of 19), so only those two are warm-started from the
-# 30-interval nominal optimum; the others start cold from the cycloidal profile.
-#
-# A start from a good point only pays when Ipopt trusts it: by default it starts its barrier parameter at 0.1
-# and pushes the start away from the bounds, and the warm start then saved nothing. `IpoptOptions` has no
-# field for these settings; the small subclass below adds Ipopt's warm-start options through its public
-# `as_dict`. They shorten the cold starts of this problem too (14 instead of 23 iterations for the nominal
-# case).
+# Warm start: `guess=` an earlier `NlpSolution` of the same NLP starts Ipopt from that optimum: its profile,
+# re-simulated on the changed crane, gives the states, and its multipliers start Ipopt's (Ipopt's
+# warm_start_init_point). Measured on these cases, both starts, default `IpoptOptions`: the warm start took
+# 3 iterations instead of 13 for the heavier load, 8 instead of 13 to 25 for the other rope and the other
+# times, but 77 instead of 13 for the 6 m shorter rope, whose pendulum period changes most (from 7.5 s to
+# 5.8 s): the old optimum is then a poor start. So that case starts cold, from the cycloidal profile.
 
 
 # %%
-@dataclass(frozen=True)
-class WarmStartIpopt(IpoptOptions):
-    """Ipopt options that trust the starting point: a small initial barrier, the start kept close to its bounds."""
-
-    def as_dict(self) -> dict:
-        return {
-            **super().as_dict(),
-            "ipopt.warm_start_init_point": "yes",
-            "ipopt.mu_init": 1e-6,
-            "ipopt.warm_start_bound_push": 1e-9,
-            "ipopt.warm_start_mult_bound_push": 1e-9,
-        }
-
-
 study_problem = with_values(problem, optimization__intervals=30, manoeuvre__t_end=60.0)
-ipopt = WarmStartIpopt()
 t0 = time.perf_counter()
-nominal = optimize_slew(study_problem, crane=crane, ipopt=ipopt)
+nominal = optimize_slew(study_problem, crane=crane)
 assert nominal.success, nominal.status
 cases = {"nominal": ({}, "cold", nominal, time.perf_counter() - t0)}
 changes = {
@@ -256,10 +235,10 @@ changes = {
     "T = 17 s": {"manoeuvre__duration": 17.0},
 }
 for label, change in changes.items():
-    start = "warm" if label in ("T = 14 s", "rope 4 m longer") else "cold"
+    start = "cold" if label == "rope 6 m shorter" else "warm"
     t0 = time.perf_counter()
     guess = nominal.nlp if start == "warm" else None
-    result = optimize_slew(with_values(study_problem, **change), ipopt=ipopt, guess=guess)
+    result = optimize_slew(with_values(study_problem, **change), guess=guess)
     assert result.success, (label, result.status)
     cases[label] = (change, start, result, time.perf_counter() - t0)
 
