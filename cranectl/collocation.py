@@ -162,11 +162,11 @@ class PointFunctions:
     form: NlpForm = NlpForm()
 
     @staticmethod
-    def of(model: CraneModel, form: NlpForm | None = None) -> PointFunctions:
-        form = form or NlpForm()
+    def _symbols(model: CraneModel, form: NlpForm) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """z, P and the residual r(z, P)."""
         n, n_p, m = model.coords.n, model.params.size, len(form.drives)
         nz = 3 * n + 2 * m + int(form.free_time)
-        z, par, lam = ca.SX.sym("z", nz), ca.SX.sym("P", n_p + 4 + n), ca.SX.sym("lam", n)
+        z, par = ca.SX.sym("z", nz), ca.SX.sym("P", n_p + 4 + n)
         p, scale = par[:n_p], par[n_p + 4 :]
         duration = z[nz - 1] if form.free_time else par[n_p]
         q, v, a = z[:n], z[n : 2 * n], z[2 * n : 3 * n] / duration
@@ -177,7 +177,19 @@ class PointFunctions:
             values[k] = values[k] + z[3 * n + i]
             rates[k] = z[3 * n + m + i] / duration
         u = ca.vertcat(values[0], rates[0], values[1], rates[1], values[2], rates[2])
-        r = scale * model.residual(q, v, a, u, p)
+        return z, par, scale * model.residual(q, v, a, u, p)
+
+    @staticmethod
+    def residual_of(model: CraneModel, form: NlpForm | None = None) -> ca.Function:
+        """The residual Function alone, (z, P) -> r, as `of` builds it (without its derivatives)."""
+        z, par, r = PointFunctions._symbols(model, form or NlpForm())
+        return ca.Function("colloc_residual", [z, par], [r], ["z", "P"], ["r"])
+
+    @staticmethod
+    def of(model: CraneModel, form: NlpForm | None = None) -> PointFunctions:
+        form = form or NlpForm()
+        z, par, r = PointFunctions._symbols(model, form)
+        lam = ca.SX.sym("lam", model.coords.n)
         hess = ca.hessian(ca.dot(lam, r), z)[0]
         return PointFunctions(
             residual=ca.Function("colloc_residual", [z, par], [r], ["z", "P"], ["r"]),

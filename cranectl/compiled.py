@@ -2,7 +2,9 @@
 
 A library is keyed by the SHA-256 of its generated C text, the compiler command, the CPU and CasADi's version: the text
 holds the model's structure (feet, jib modes, contact mode, RK4 step) but no parameter values, which stay the
-runtime input p, so one build serves every crane of the same structure. Libraries live in
+runtime input p, so one build serves every crane of the same structure. Derived Functions that are costly to
+form (the collocation NLP's per-point Jacobian and Hessian) are keyed instead by a `Recipe`: what they are
+derived from and the code that derives them, so a cached library is loaded without forming them. Libraries live in
 ``$CRANECTL_CACHE_DIR``, else ``$XDG_CACHE_HOME/cranectl``, else ``~/.cache/cranectl``.
 
 Where no compiler exists or the build fails, `compile_functions` warns once per process and returns the given
@@ -12,14 +14,16 @@ Functions unchanged, so callers run in the CasADi VM with the same results.
 from __future__ import annotations
 
 import hashlib
+import inspect
 import os
 import platform
 import shutil
 import subprocess
 import tempfile
+import threading
 import time
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -37,6 +41,7 @@ __all__ = [
     "STATE_ONLY",
     "BuildRecord",
     "CompileError",
+    "Recipe",
     "build_library",
     "builds",
     "cache_dir",
@@ -55,12 +60,15 @@ CFLAGS = ("-shared", "-fPIC")
 # the flag gets the portable build.
 NATIVE = ("-march=native",)
 # gcc -O2 pays on the small ODE and RK4 libraries; on the Jacobians and Hessians (1-4 million characters of C)
-# it takes ten times as long as -O1 for about 10 % (measured), so those get -O1.
-SMALL_SOURCE = 500_000
+# it takes ten times as long as -O1 for about 10 % (measured), so those with over 500k characters get -O1.
 
 
 def _optimisation(source: str) -> tuple[str, ...]:
-    return ("-O2" if len(source) < SMALL_SOURCE else "-O1", *CFLAGS)
+    return ("-O2" if len(source) < 500_000 else "-O1", *CFLAGS)
+
+
+def _digest(identity: Sequence[str]) -> str:
+    return hashlib.sha256("\0".join(identity).encode()).hexdigest()[:20]
 
 
 def _cpu_identity() -> str:
@@ -96,6 +104,23 @@ class BuildRecord:
     load_s: float
 
 
+@dataclass(frozen=True)
+class Recipe:
+    """Functions formed only when their library is not cached yet.
+
+    Attributes
+    ----------
+    names : names of the Functions, in the order `make` returns them
+    key : a text that determines them completely (e.g. the serialised Function they are derived from and the
+        source of the code that derives them); it replaces the generated C in the cache key
+    make : forms the Functions
+    """
+
+    names: tuple[str, ...]
+    key: str
+    make: Callable[[], Sequence[ca.Function]]
+
+
 _BUILDS: list[BuildRecord] = []
 _WARNED: set[str] = set()
 
@@ -121,16 +146,16 @@ def _compiler() -> str | None:
     return shutil.which(os.environ.get(CC_ENV, "gcc")) or shutil.which("cc")
 
 
-def build_library(name: str, functions: Sequence[ca.Function], directory: Path | None = None) -> BuildRecord:
+def build_library(name: str, functions: Sequence[ca.Function] | Recipe, directory: Path | None = None) -> BuildRecord:
     """Generate C for `functions` into one shared library, or find it in the cache.
 
     Parameters
     ----------
     name : str
         Readable part of the file name.
-    functions : sequence of ca.Function
+    functions : sequence of ca.Function, or Recipe
         Code-generatable Functions (SX, or MX of code-generatable nodes); an External loaded from the library
-        finds ``jac_<f>`` etc. among them by name.
+        finds ``jac_<f>`` etc. among them by name. A Recipe's Functions are formed only if not cached.
     directory : Path, optional
         Cache directory (default `cache_dir()`).
 
@@ -141,6 +166,16 @@ def build_library(name: str, functions: Sequence[ca.Function], directory: Path |
     compiler = _compiler()
     if compiler is None:
         raise CompileError("no C compiler found (set $CC or install gcc)")
+    folder = directory if directory is not None else cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    machine = [compiler, *NATIVE, _cpu_identity(), ca.__version__]
+    lib: Path | None = None
+    if isinstance(functions, Recipe):
+        # the flags follow from the source, which follows from the recipe: the rule that picks them is in the key
+        lib = folder / f"{name}-{_digest([functions.key, inspect.getsource(_optimisation), *CFLAGS, *machine])}.so"
+        if lib.exists():
+            return BuildRecord(name, lib, True, 0.0, 0.0, 0.0)
+        functions = functions.make()
     t0 = time.perf_counter()
     try:
         gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
@@ -151,11 +186,8 @@ def build_library(name: str, functions: Sequence[ca.Function], directory: Path |
         raise CompileError(f"code generation of {name} failed: {err}") from err
     codegen_s = time.perf_counter() - t0
     flags = _optimisation(source)
-    identity = [source, compiler, *flags, *NATIVE, _cpu_identity(), ca.__version__]
-    key = hashlib.sha256("\0".join(identity).encode()).hexdigest()[:20]
-    folder = directory if directory is not None else cache_dir()
-    folder.mkdir(parents=True, exist_ok=True)
-    lib = folder / f"{name}-{key}.so"
+    if lib is None:
+        lib = folder / f"{name}-{_digest([source, compiler, *flags, *machine[1:]])}.so"
     compile_s, cached = 0.0, lib.exists()
     if not cached:
         t1 = time.perf_counter()
@@ -178,7 +210,7 @@ def build_library(name: str, functions: Sequence[ca.Function], directory: Path |
 
 def compile_functions(
     name: str,
-    functions: Sequence[ca.Function],
+    functions: Sequence[ca.Function] | Recipe,
     directory: Path | None = None,
     options: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> tuple[list[ca.Function], BuildRecord | None]:
@@ -188,8 +220,9 @@ def compile_functions(
     ----------
     name : str
         Library name.
-    functions : sequence of ca.Function
-        The Functions to compile; the returned list is in the same order (same names and signatures).
+    functions : sequence of ca.Function, or Recipe
+        The Functions to compile (a Recipe's are formed only if its library is not cached); the returned list
+        is in the same order (same names and signatures).
     directory : Path, optional
         Cache directory.
     options : mapping, optional
@@ -201,18 +234,19 @@ def compile_functions(
     record : BuildRecord or None
         None when the VM Functions were returned.
     """
+    names = functions.names if isinstance(functions, Recipe) else tuple(fn.name() for fn in functions)
     try:
         record = build_library(name, functions, directory)
         t0 = time.perf_counter()
         extra = options or {}
-        loaded = [ca.external(fn.name(), str(record.path), dict(extra.get(fn.name(), {}))) for fn in functions]
+        loaded = [ca.external(fn, str(record.path), dict(extra.get(fn, {}))) for fn in names]
         record = replace(record, load_s=time.perf_counter() - t0)
     except (CompileError, RuntimeError, OSError) as err:
         kind = type(err).__name__
         if kind not in _WARNED:
             _WARNED.add(kind)
             warnings.warn(f"cranectl: running in the CasADi VM, compiling failed: {err}", RuntimeWarning, stacklevel=2)
-        return list(functions), None
+        return list(functions.make() if isinstance(functions, Recipe) else functions), None
     _BUILDS.append(record)
     return loaded, record
 
@@ -262,12 +296,14 @@ def compiled_model(
     The copy's ode is an External: it can be called and (with `jacobian`) differentiated once, but not
     code-generated into another library.
     """
-    ode, jac = ode_jacobian(model)
     structure = model.structure
     label = f"crane_ode{'_jac' if jacobian else ''}_f{structure.n_feet}_y{structure.modes_y}_z{structure.modes_z}"
     options = {"crane_ode": STATE_ONLY} if jacobian else None
-    functions = [ode, model.outputs, jac] if jacobian else [ode, model.outputs]
-    funcs, record = compile_functions(label, functions, directory, options)
+    names = ("crane_ode", model.outputs.name(), "jac_crane_ode")[: 3 if jacobian else 2]
+    # the Jacobian and the C follow from the two Functions and `ode_jacobian`: a cached library skips forming them
+    key = "\0".join([model.ode.serialize(), model.outputs.serialize(), inspect.getsource(ode_jacobian)])
+    recipe = Recipe(names, key, lambda: [model.ode, model.outputs, ode_jacobian(model)[1]][: len(names)])
+    funcs, record = compile_functions(label, recipe, directory, options)
     if record is None:
         return (with_ode_jacobian(model) if jacobian else model), None
     return replace(model, ode=funcs[0], outputs=funcs[1]), record
@@ -303,13 +339,30 @@ def compiled_point_functions(
     and the Hessian (about 420k) are two libraries built side by side by two compiler processes and cached like
     the model's, so only the first optimisation of a structure pays for gcc.
     """
-    point = PointFunctions.of(model, form)
-    s, form = model.structure, point.form
+    form = form or NlpForm()
+    residual = PointFunctions.residual_of(model, form)
+    s = model.structure
     drives = "".join(d[0] for d in form.drives) + ("_t" if form.free_time else "")
     label = f"colloc_f{s.n_feet}_y{s.modes_y}_z{s.modes_z}_{drives}"
+    # Forming the derivatives (and their C, for a source key) took 0.3-0.5 s of every process's first NLP build;
+    # they follow from the residual's expression graph and the code that differentiates it, which key them here.
+    key = residual.serialize() + inspect.getsource(PointFunctions)
+    point: list[PointFunctions] = []
+    lock = threading.Lock()
+
+    def derivative(index: int) -> list[ca.Function]:
+        with lock:  # formed once, by whichever library is built first
+            if not point:
+                point.append(PointFunctions.of(model, form))
+        return [(point[0].jacobian, point[0].hessian)[index]]
+
+    recipes = [
+        Recipe((fn,), f"{fn}\0{key}", lambda i=i: derivative(i))
+        for i, fn in enumerate(("colloc_jacobian", "colloc_hessian"))
+    ]
     with ThreadPoolExecutor(max_workers=2) as pool:
-        first = pool.submit(compile_functions, f"{label}_jac", [point.jacobian], directory)
-        second = pool.submit(compile_functions, f"{label}_hess", [point.hessian], directory)
+        first = pool.submit(compile_functions, f"{label}_jac", recipes[0], directory)
+        second = pool.submit(compile_functions, f"{label}_hess", recipes[1], directory)
         (jacobian,), _ = first.result()
         (hessian,), _ = second.result()
-    return PointFunctions(residual=point.residual, jacobian=jacobian, hessian=hessian, form=form)
+    return PointFunctions(residual=residual, jacobian=jacobian, hessian=hessian, form=form)

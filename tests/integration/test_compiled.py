@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cranectl import compiled
-from cranectl.compiled import build_library, cache_dir, compile_functions, ode_jacobian, with_ode_jacobian
+from cranectl.compiled import Recipe, build_library, cache_dir, compile_functions, ode_jacobian, with_ode_jacobian
 from cranectl.crane import Crane, manoeuvre_drives
 from cranectl.problem import Problem
 from cranectl.simulate import SimulationOptions, simulate
@@ -45,6 +45,26 @@ def test_compiled_function_equals_vm_and_is_cached(tmp_path: Path) -> None:
     assert build_library("toy", [other], tmp_path).path != first.path
 
 
+def test_a_recipe_is_formed_only_when_its_library_is_missing(tmp_path: Path) -> None:
+    made: list[int] = []
+
+    def make() -> list[ca.Function]:
+        made.append(1)
+        return [_toy()]
+
+    recipe = Recipe(("toy",), "toy, first version", make)
+    (ext,), first = compile_functions("toy", recipe, tmp_path)
+    assert made == [1] and first is not None and not first.cached
+    x, p = np.array([0.3, -1.2, 2.0]), 1.7
+    assert np.allclose(np.array(ext(x, p)).ravel(), np.sin(x) * p + x[0] * x[2], rtol=0, atol=1e-14)
+    (again,), second = compile_functions("toy", recipe, tmp_path)
+    assert made == [1] and second is not None and second.cached and second.path == first.path
+    assert np.array_equal(np.array(again(x, p)), np.array(ext(x, p)))
+    # another key is another library, formed anew
+    assert build_library("toy", Recipe(("toy",), "toy, second version", make), tmp_path).path != first.path
+    assert made == [1, 1]
+
+
 def test_no_compiler_falls_back_to_the_vm_with_one_warning(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(compiled, "_WARNED", set())
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
@@ -56,6 +76,9 @@ def test_no_compiler_falls_back_to_the_vm_with_one_warning(tmp_path: Path, monke
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         compile_functions("toy", [fn], tmp_path)  # warned once per process only
+        # a recipe's Functions are formed for the VM
+        funcs, record = compile_functions("toy", Recipe(("toy",), "toy", lambda: [fn]), tmp_path)
+    assert record is None and funcs[0] is fn
 
 
 def test_ode_jacobian_matches_casadi_ad(reference_crane: Crane) -> None:
