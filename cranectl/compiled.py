@@ -67,6 +67,11 @@ def _optimisation(source: str) -> tuple[str, ...]:
     return ("-O2" if len(source) < 500_000 else "-O1", *CFLAGS)
 
 
+# The source of the code that turns a Recipe's inputs into C, read once at import so that the keys stay the same
+# for the life of a process
+_RULE_SOURCE = inspect.getsource(_optimisation)
+
+
 def _digest(identity: Sequence[str]) -> str:
     return hashlib.sha256("\0".join(identity).encode()).hexdigest()[:20]
 
@@ -168,11 +173,11 @@ def build_library(name: str, functions: Sequence[ca.Function] | Recipe, director
         raise CompileError("no C compiler found (set $CC or install gcc)")
     folder = directory if directory is not None else cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
-    machine = [compiler, *NATIVE, _cpu_identity(), ca.__version__]
+    machine = [*NATIVE, _cpu_identity(), ca.__version__]
     lib: Path | None = None
     if isinstance(functions, Recipe):
         # the flags follow from the source, which follows from the recipe: the rule that picks them is in the key
-        lib = folder / f"{name}-{_digest([functions.key, inspect.getsource(_optimisation), *CFLAGS, *machine])}.so"
+        lib = folder / f"{name}-{_digest([functions.key, compiler, _RULE_SOURCE, *CFLAGS, *machine])}.so"
         if lib.exists():
             return BuildRecord(name, lib, True, 0.0, 0.0, 0.0)
         functions = functions.make()
@@ -187,7 +192,7 @@ def build_library(name: str, functions: Sequence[ca.Function] | Recipe, director
     codegen_s = time.perf_counter() - t0
     flags = _optimisation(source)
     if lib is None:
-        lib = folder / f"{name}-{_digest([source, compiler, *flags, *machine[1:]])}.so"
+        lib = folder / f"{name}-{_digest([source, compiler, *flags, *machine])}.so"
     compile_s, cached = 0.0, lib.exists()
     if not cached:
         t1 = time.perf_counter()
@@ -301,7 +306,7 @@ def compiled_model(
     options = {"crane_ode": STATE_ONLY} if jacobian else None
     names = ("crane_ode", model.outputs.name(), "jac_crane_ode")[: 3 if jacobian else 2]
     # the Jacobian and the C follow from the two Functions and `ode_jacobian`: a cached library skips forming them
-    key = "\0".join([model.ode.serialize(), model.outputs.serialize(), inspect.getsource(ode_jacobian)])
+    key = "\0".join([model.ode.serialize(), model.outputs.serialize(), _DERIVATION_SOURCE["ode"]])
     recipe = Recipe(names, key, lambda: [model.ode, model.outputs, ode_jacobian(model)[1]][: len(names)])
     funcs, record = compile_functions(label, recipe, directory, options)
     if record is None:
@@ -346,7 +351,7 @@ def compiled_point_functions(
     label = f"colloc_f{s.n_feet}_y{s.modes_y}_z{s.modes_z}_{drives}"
     # Forming the derivatives (and their C, for a source key) took 0.3-0.5 s of every process's first NLP build;
     # they follow from the residual's expression graph and the code that differentiates it, which key them here.
-    key = residual.serialize() + inspect.getsource(PointFunctions)
+    key = residual.serialize() + _DERIVATION_SOURCE["point"]
     point: list[PointFunctions] = []
     lock = threading.Lock()
 
@@ -366,3 +371,7 @@ def compiled_point_functions(
         (jacobian,), _ = first.result()
         (hessian,), _ = second.result()
     return PointFunctions(residual=residual, jacobian=jacobian, hessian=hessian, form=form)
+
+
+# The code that derives a Recipe's Functions, part of its key; read at import, like _RULE_SOURCE
+_DERIVATION_SOURCE = {"ode": inspect.getsource(ode_jacobian), "point": inspect.getsource(PointFunctions)}

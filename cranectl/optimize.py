@@ -120,9 +120,9 @@ def _serial_casadi_blas() -> None:
     """Load CasADi's OpenBLAS, the one its MUMPS calls, with a single thread, before Ipopt's plugin loads it.
 
     MUMPS' dense fronts in these KKT systems have about 150 rows; a second BLAS thread only spins. On 2 cores it
-    doubled the CPU time of the reduced NLP's solve (mostly system time) and made it 1.4x slower. OpenBLAS reads
-    OPENBLAS_NUM_THREADS once, when it is loaded, so the variable is set for the load alone. The library is
-    CasADi's own copy: NumPy's and SciPy's BLAS are untouched. Where it is absent (not a Linux wheel), or was
+    doubled the CPU time of the reduced NLP's solve (the extra in system time) and made it 1.2-1.6x slower.
+    OpenBLAS reads OPENBLAS_NUM_THREADS once, when it is loaded, so the variable is set for the load alone. The
+    library is CasADi's own copy: NumPy's and SciPy's BLAS are untouched. Where it is absent (not a Linux wheel), or was
     loaded already, nothing changes.
     """
     path = Path(ca.__file__).parent / "libcasadi-tp-openblas.so"
