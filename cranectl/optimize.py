@@ -106,10 +106,10 @@ class IpoptOptions:
             "ipopt.mu_strategy": self.mu_strategy,
             "ipopt.linear_solver": "mumps",
             "ipopt.mumps_pivtol": 1e-4,
-            # MUMPS' own row/column scaling cost a fifth of each factorisation and bought no iteration here
+            # MUMPS' own row/column scaling cost a quarter of each factorisation and saved no iteration here
             "ipopt.mumps_scaling": 0,
-            # no least-squares estimate of the starting multipliers: a factorisation of its own (0.15 s of the
-            # reduced NLP's 1.1 s) that saved no iteration on any NLP form here
+            # no least-squares estimate of the starting multipliers, a factorisation of its own (0.15 s of the
+            # reduced NLP's 1.1 s): from zero, the reference slew takes as many iterations, a 2000 kg load fewer
             "ipopt.constr_mult_init_max": 0.0,
             "print_time": self.verbose,
         }
