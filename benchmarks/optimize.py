@@ -6,11 +6,11 @@ Usage: python benchmarks/optimize.py [--models full,reduced] [--modes vm,compile
 For each NLP model (full: elastic jib; reduced: rigid jib) and each evaluation mode (vm: CasADi's VM;
 compiled: the per-point Jacobian and Hessian as C) it prints the NLP build time (for compiled, including gcc
 when the library is not cached yet; --cold-cache uses an empty cache directory), the median Ipopt time of
-N cold solves of the reference case, the iterations, a cold solve and a warm re-solve for a 2000 kg load
-(warm: from the reference optimum's profile and multipliers; same NLP, no rebuild) and the residual sway of
-the optimum verified with the full model. --forms adds the other NLP forms on the full model in the VM (one
-solve each): time-optimal (20 mm bound), robust (rope +-10 %, three scenarios), slew with hoisting (120
-intervals) and luffing alone.
+N cold solves of the reference case, the iterations, the medians of N cold solves and of N warm re-solves for
+a 2000 kg load (warm: from the reference optimum's profile and multipliers; same NLP, no rebuild) and the
+residual sway of the optimum verified with the full model. --forms adds the other NLP forms on the full model
+in the VM (one solve each): time-optimal (20 mm bound), robust (rope +-10 %, three scenarios), slew with
+hoisting (120 intervals) and luffing alone.
 """
 
 from __future__ import annotations
@@ -53,15 +53,25 @@ def main() -> None:
                 optimize_slew(problem, model_choice=model, crane=full, compiled=compiled, verify=False).nlp.solve_s
                 for _ in range(args.repeats - 1)
             ]
-            cold = optimize_slew(heavier, model_choice=model, compiled=compiled, verify=False)
-            warm = optimize_slew(heavier, model_choice=model, compiled=compiled, verify=False, guess=first.nlp)
+            colds = [
+                optimize_slew(heavier, model_choice=model, compiled=compiled, verify=False).nlp
+                for _ in range(args.repeats)
+            ]
+            warms = [
+                optimize_slew(heavier, model_choice=model, compiled=compiled, verify=False, guess=first.nlp).nlp
+                for _ in range(args.repeats)
+            ]
+            cold, warm = colds[-1], warms[-1]
+            cold_s = statistics.median(c.solve_s for c in colds)
+            warm_s = statistics.median(w.solve_s for w in warms)
             ipopt_s = statistics.median(solves)
             sway = first.metrics.residual_sway_m * 1e3 if first.metrics else float("nan")
             print(
                 f"{model:8} {mode:9} {first.build_s:8.2f} {ipopt_s:8.2f} {first.nlp.iterations:5d} "
-                f"{first.build_s + ipopt_s:11.2f} {cold.nlp.solve_s:14.2f} {cold.nlp.iterations:6d} "
-                f"{warm.nlp.solve_s:7.2f} {warm.nlp.iterations:6d} {sway:17.4f}  {first.nlp.status}, warm "
-                f"{warm.nlp.status} (first call with verification: {wall_first:.1f} s)"
+                f"{first.build_s + ipopt_s:11.2f} {cold_s:14.2f} {cold.iterations:6d} "
+                f"{warm_s:7.2f} {warm.iterations:6d} {sway:17.4f}  {first.nlp.status}, warm "
+                f"{warm.status} (first call with verification: {wall_first:.1f} s; first warm call "
+                f"{warms[0].solve_s:.2f} s)"
             )
 
     if args.forms:
