@@ -93,8 +93,10 @@ class IpoptOptions:
     def __post_init__(self) -> None:
         if self.mu_strategy not in MU_STRATEGIES:
             raise ValueError(f"mu_strategy must be one of {MU_STRATEGIES}, got {self.mu_strategy!r}")
-        if self.max_iter < 1 or not self.tol > 0:
-            raise ValueError(f"Ipopt needs max_iter >= 1 and tol > 0, got {self.max_iter} and {self.tol}")
+        if self.max_iter < 1:
+            raise ValueError(f"Ipopt's max_iter must be at least 1, got {self.max_iter}")
+        if not self.tol > 0:
+            raise ValueError(f"Ipopt's tol must be positive, got {self.tol}")
 
     def as_dict(self) -> dict:
         return {

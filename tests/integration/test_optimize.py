@@ -11,7 +11,7 @@ import pytest
 from cranectl.cli import main
 from cranectl.drives import BSplineDrive
 from cranectl.limits import check_limits
-from cranectl.optimize import optimize_slew
+from cranectl.optimize import IpoptOptions, optimize_slew
 from cranectl.problem import Problem, default_problem_path, with_values
 
 
@@ -74,3 +74,26 @@ def test_changed_cases_reach_the_same_bound(reference_problem: Problem, change: 
     result = optimize_slew(with_values(reference_problem, **change))
     assert result.success, result.status
     assert result.metrics.residual_sway_m <= 2e-3
+
+
+def test_a_warm_re_solve_reaches_the_cold_optimum_in_fewer_iterations(reference_problem: Problem) -> None:
+    """A solution of the same NLP starts Ipopt's multipliers: same optimum as a cold start, fewer iterations."""
+    nominal = optimize_slew(reference_problem, verify=False)
+    heavy = with_values(reference_problem, load__mass=2000.0)
+    cold = optimize_slew(heavy, verify=False)
+    warm = optimize_slew(heavy, guess=nominal.nlp)
+    assert cold.nlp.status == warm.nlp.status == "Solve_Succeeded"
+    assert warm.nlp.objective == pytest.approx(cold.nlp.objective, rel=5e-5)
+    t = np.linspace(0.0, reference_problem.manoeuvre.duration, 301)
+    speeds = [r.drive.evaluate(t)[1] for r in (cold, warm)]
+    assert np.max(np.abs(speeds[0] - speeds[1])) <= 1e-5 * np.max(np.abs(speeds[0]))
+    assert warm.nlp.iterations < cold.nlp.iterations
+    assert warm.success and warm.metrics.residual_sway_m <= 2e-3
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"mu_strategy": "probing"}, {"tol": 0.0}, {"max_iter": 0}], ids=["mu strategy", "tol", "max_iter"]
+)
+def test_bad_ipopt_options_are_refused(kwargs: dict) -> None:
+    with pytest.raises(ValueError, match=next(iter(kwargs))):
+        IpoptOptions(**kwargs)
