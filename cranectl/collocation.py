@@ -3,16 +3,18 @@
 Time is normalised, t = T tau with tau in [0, 1]. The motion time T is either a parameter of the NLP (a new T,
 load or rope length re-solves the same NLP) or a variable (time-optimal motion). The dynamics enter in implicit
 form, A_w(q) a = F(q, v, u) at every collocation point with a the derivative of the collocation polynomial of v,
-so no linear solve of A_w appears in the NLP. The states at the nodes are the variables (Radau: the last point
-is the next interval's start). Several scenarios (model parameter sets, e.g. load masses or rope lengths) can
-share one set of drive functions in one NLP: each has its own states, all have the same c and T.
+so no linear solve of A_w appears in the NLP. The positions at the nodes are variables; the velocities only at
+the interval boundaries, since inside an interval they are the derivative of the position polynomial (Radau:
+the last point is the next interval's start). Several scenarios (model parameter sets, e.g. load masses or
+rope lengths) can share one set of drive functions in one NLP: each has its own states, all have the same c
+and T.
 
 Symbols
 -------
 N, d : collocation intervals and points per interval (Radau or Legendre)
 drives : the optimised drives, a subset of slew phi_w (rad), hoist alpha_w (drum angle, rad), luff l (m)
 c_i (n_c) : B-spline coefficients of drive i's change from its start value; y_i' = B'(tau) c_i / T
-X_k = (q, v) : state at the start of interval k; (q_kj, v_kj) at its collocation points
+X_k = (q, V) : state at the start of interval k, V = T q' (the velocity in tau); q_kj at its collocation points
 C (d+1 x d), D (d+1) : derivative and end-value weights of the Lagrange basis on [0, 1]
 S : number of scenarios; scenario s has parameters (p, phi_w0, alpha_w0, l0, V_ref, s) of its static state
 P = (T, [p, phi_w0, alpha_w0, l0, V_ref, s] per scenario) : NLP parameters: motion time (s; the guess when T
@@ -121,9 +123,14 @@ class SplineSpec:
 
 
 def _sparse(rows: list, cols: list, vals: list, n_rows: int, n_cols: int) -> ca.DM:
+    """The sparse matrix of the triplets, duplicates summed (CasADi's triplet constructor keeps only one)."""
     r, c, v = (np.concatenate(a) for a in (rows, cols, vals))
-    keep = v != 0
-    return ca.DM.triplet(r[keep].tolist(), c[keep].tolist(), v[keep].tolist(), n_rows, n_cols)
+    keys, where = np.unique(r.astype(np.int64) * n_cols + c, return_inverse=True)
+    sums = np.bincount(where, weights=v)
+    keep = sums != 0
+    return ca.DM.triplet(
+        (keys[keep] // n_cols).tolist(), (keys[keep] % n_cols).tolist(), sums[keep].tolist(), n_rows, n_cols
+    )
 
 
 def collocation_weights(degree: int, scheme: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -147,9 +154,9 @@ def collocation_weights(degree: int, scheme: str) -> tuple[np.ndarray, np.ndarra
 class PointFunctions:
     """The only nonlinear part of the NLP: the scaled dynamics residual at one collocation point.
 
-    With z = (q, v, v^tau, y, y^tau[, T]) (^tau: derivative in the normalised time tau = t / T; y: the changes of
-    the optimised drives from their start values; T only when it is a variable) and
-    P = (p, T, phi_w0, alpha_w0, l0, s), the residual is r = s * (A_w(q) v^tau / T - F(q, v, u)) with
+    With z = (q, V, V^tau, y, y^tau[, T]) (^tau: derivative in the normalised time tau = t / T; V = q^tau; y: the
+    changes of the optimised drives from their start values; T only when it is a variable) and
+    P = (p, T, phi_w0, alpha_w0, l0, s), the residual is r = s * (A_w(q) V^tau / T^2 - F(q, V / T, u)) with
     u = (phi_w0 + y_slew, y_slew^tau / T, alpha_w0 + y_hoist, y_hoist^tau / T, l0 + y_luff, y_luff^tau / T) (a
     drive not optimised holds its start value); s (n) scales each row to acceleration units. Everything else in
     the NLP is linear in its variables (at fixed T), so these three Functions (or compiled copies with the same
@@ -169,7 +176,7 @@ class PointFunctions:
         z, par = ca.SX.sym("z", nz), ca.SX.sym("P", n_p + 4 + n)
         p, scale = par[:n_p], par[n_p + 4 :]
         duration = z[nz - 1] if form.free_time else par[n_p]
-        q, v, a = z[:n], z[n : 2 * n], z[2 * n : 3 * n] / duration
+        q, v, a = z[:n], z[n : 2 * n] / duration, z[2 * n : 3 * n] / duration**2
         values = [par[n_p + 1], par[n_p + 2], par[n_p + 3]]
         rates: list[ca.SX] = [ca.SX(0), ca.SX(0), ca.SX(0)]
         for i, name in enumerate(form.drives):
@@ -213,8 +220,10 @@ class SlewTranscription:
     n_w : size of the decision vector; n_g : constraints, of which the first n_eq are equalities (= 0)
     index_drive : per optimised drive, the slice of its coefficients; index_c : the first drive's
     index_time : index of T when it is a variable, else None
-    index_states : (S, N+1, 2n) indices of the interval start states of each scenario
-    index_nodes : (S, N, d + 1, 2n) indices of the states at each interval's start and collocation points
+    index_states : (S, N+1, 2n) indices of the interval start states X_k = (q, V) of each scenario, with V = T q'
+        the velocity in the normalised time (the physical velocity is V / T)
+    index_inner : (S, N, n_inner, n) indices of q at the collocation points inside each interval (Radau: the
+        first d - 1 points, the last is X_{k+1}; Legendre: all d)
     tau_points : (N, d) normalised times of the collocation points
     limit_rows : slices of g holding the coefficient bounds, keyed '<drive>_speed', '<drive>_acceleration',
         'slew_jerk'
@@ -237,7 +246,7 @@ class SlewTranscription:
     index_c: slice
     index_time: int | None
     index_states: np.ndarray
-    index_nodes: np.ndarray
+    index_inner: np.ndarray
     tau_points: np.ndarray
     limit_rows: dict
     energy_rows: slice | None
@@ -291,34 +300,49 @@ def transcribe_slew(
     n_c = spline.n_coefficients
     tau_j, c_mat, d_vec = collocation_weights(d, options.scheme)
 
-    # Decision vector: the drives' coefficients, T if free, then per scenario the interval start states X_k and
-    # the states at the collocation points inside each interval. Radau's last point is the interval's end, so
-    # there it is X_{k+1} and no continuity row is needed.
+    # Decision vector: the drives' coefficients, T if free, then per scenario the interval start states
+    # X_k = (q_k, V_k) and the positions q at the collocation points inside each interval. V = T q' is the
+    # velocity in the normalised time. Inside an interval it is the tau-derivative of the position polynomial,
+    # linear in the positions, so it is no variable there and needs no kinematic row: the KKT system shrinks by
+    # a third. Radau's last point is the interval's end, X_{k+1}, whose V one kinematic row ties to the
+    # polynomial; Legendre's end X_{k+1} is tied to both polynomials' end values.
     radau = options.scheme == "radau"
     inner = d - 1 if radau else d
     w_c = ca.MX.sym("c", n_c, n_drv)
     w_t = [ca.MX.sym("T")] if form.free_time else []
     w_x = [ca.MX.sym(f"X{s}", nx, big_n + 1) for s in range(n_sc)]
-    w_pts = [ca.MX.sym(f"Z{s}", nx, big_n * inner) for s in range(n_sc)]
+    w_pts = [ca.MX.sym(f"Z{s}", n, big_n * inner) for s in range(n_sc)]
     w = ca.vertcat(ca.vec(w_c), *w_t, *[ca.vertcat(ca.vec(x), ca.vec(z)) for x, z in zip(w_x, w_pts, strict=True)])
     n_w = w.numel()
     index_drive = {name: slice(i * n_c, (i + 1) * n_c) for i, name in enumerate(form.drives)}
     index_time = n_c * n_drv if form.free_time else None
     first = n_c * n_drv + len(w_t)
-    per_scenario = nx * (big_n + 1) + nx * big_n * inner
+    per_scenario = nx * (big_n + 1) + n * big_n * inner
     index_states = np.stack(
         [first + s * per_scenario + np.arange(nx * (big_n + 1)).reshape(big_n + 1, nx) for s in range(n_sc)]
     )
-    inner_idx = np.stack(
+    index_inner = np.stack(
         [
-            first + s * per_scenario + nx * (big_n + 1) + np.arange(nx * big_n * inner).reshape(big_n, inner, nx)
+            first + s * per_scenario + nx * (big_n + 1) + np.arange(n * big_n * inner).reshape(big_n, inner, n)
             for s in range(n_sc)
         ]
     )
-    # index_nodes (S, N, d + 1, 2n): the states at each interval's start and at its d collocation points
-    index_nodes = np.concatenate([index_states[:, :-1, None, :], inner_idx], axis=2)
-    if radau:
-        index_nodes = np.concatenate([index_nodes, index_states[:, 1:, None, :]], axis=2)
+
+    def node_q(s: int, k: int, r: int) -> np.ndarray:
+        """Indices of q at node r (0: the interval's start, then its collocation points) of interval k."""
+        if r == 0:
+            return index_states[s, k, :n]
+        if r > inner:  # Radau's end point
+            return index_states[s, k + 1, :n]
+        return index_inner[s, k, r - 1]
+
+    def node_v(s: int, k: int, r: int) -> list[tuple[np.ndarray, float]]:
+        """V at node r of interval k as (indices, weight) terms: a variable at X nodes, else the slope of q."""
+        if r == 0:
+            return [(index_states[s, k, n:], 1.0)]
+        if r > inner:
+            return [(index_states[s, k + 1, n:], 1.0)]
+        return [(node_q(s, k, m), big_n * c_mat[m, r - 1]) for m in range(d + 1)]
 
     block = n_p + 4 + n
     par = ca.MX.sym("P", 1 + n_sc * block)
@@ -329,27 +353,36 @@ def transcribe_slew(
     v_ref_s = [b[n_p + 3] for b in scen]
     point_par = [ca.vertcat(b[:n_p], par[0], b[n_p : n_p + 3], b[n_p + 4 :]) for b in scen]
 
-    # Every point quantity is linear in w: node states by selection, the tau-derivative of the collocation
-    # polynomial by C, the drives and their tau-derivatives by the spline basis, T by selection: z_k = E_k w;
-    # the slopes of q: K w
+    # Every point quantity is linear in w: q by selection, V as above, V^tau = N sum_r C_rj V_r, the drives and
+    # their tau-derivatives by the spline basis, T by selection: z_k = E_k w. The kinematic and continuity rows
+    # are linear too: g_lin = L w.
     tau_points = (np.arange(big_n)[:, None] + tau_j[None, :]) / big_n
     b0 = spline.basis(tau_points.ravel(), 0)
     b1 = spline.basis(tau_points.ravel(), 1)
-    selections, slopes_rows, v_points = [], [], []
+    selections, links = [], []
+    n_link = n if radau else nx
     for s in range(n_sc):
         rows_e: list[np.ndarray] = []
         cols_e: list[np.ndarray] = []
         vals_e: list[np.ndarray] = []
-        rows_k: list[np.ndarray] = []
-        cols_k: list[np.ndarray] = []
-        vals_k: list[np.ndarray] = []
+        rows_l: list[np.ndarray] = []
+        cols_l: list[np.ndarray] = []
+        vals_l: list[np.ndarray] = []
+
+        def put(rows: list, cols: list, vals: list, at: int, terms: list[tuple[np.ndarray, float]]) -> None:
+            for idx, weight in terms:
+                rows.append(at + np.arange(n))
+                cols.append(idx)
+                vals.append(np.full(n, weight))
+
         for k in range(big_n):
-            nodes = index_nodes[s, k]
             for j in range(d):
                 pt, row = k * d + j, (k * d + j) * nz
-                rows_e.append(row + np.arange(nx))
-                cols_e.append(nodes[j + 1])
-                vals_e.append(np.ones(nx))
+                put(rows_e, cols_e, vals_e, row, [(node_q(s, k, j + 1), 1.0)])
+                put(rows_e, cols_e, vals_e, row + n, node_v(s, k, j + 1))
+                for r in range(d + 1):
+                    terms = [(idx, big_n * c_mat[r, j] * weight) for idx, weight in node_v(s, k, r)]
+                    put(rows_e, cols_e, vals_e, row + 2 * n, terms)
                 for i in range(n_drv):
                     cols = np.arange(i * n_c, (i + 1) * n_c)
                     rows_e += [np.full(n_c, row + 3 * n + i), np.full(n_c, row + 3 * n + n_drv + i)]
@@ -359,25 +392,20 @@ def transcribe_slew(
                     rows_e.append(np.array([row + nz - 1]))
                     cols_e.append(np.array([index_time]))
                     vals_e.append(np.ones(1))
-                for r in range(d + 1):  # a^tau = N sum_r C_rj v_r ; slope of q: N sum_r C_rj q_r
-                    rows_e.append(row + nx + np.arange(n))
-                    cols_e.append(nodes[r][n:])
-                    vals_e.append(np.full(n, big_n * c_mat[r, j]))
-                    rows_k.append(pt * n + np.arange(n))
-                    cols_k.append(nodes[r][:n])
-                    vals_k.append(np.full(n, big_n * c_mat[r, j]))
+            at = k * n_link
+            if radau:  # V_{k+1} = N sum_m C_md q_m, the slope at the interval's end
+                put(rows_l, cols_l, vals_l, at, [(index_states[s, k + 1, n:], 1.0)])
+                put(rows_l, cols_l, vals_l, at, [(node_q(s, k, m), -big_n * c_mat[m, d - 1]) for m in range(d + 1)])
+            else:  # X_{k+1} = sum_r D_r x_r for q and V
+                put(rows_l, cols_l, vals_l, at, [(index_states[s, k + 1, :n], 1.0)])
+                put(rows_l, cols_l, vals_l, at, [(node_q(s, k, r), -d_vec[r]) for r in range(d + 1)])
+                put(rows_l, cols_l, vals_l, at + n, [(index_states[s, k + 1, n:], 1.0)])
+                for r in range(d + 1):
+                    terms = [(idx, -d_vec[r] * weight) for idx, weight in node_v(s, k, r)]
+                    put(rows_l, cols_l, vals_l, at + n, terms)
         selections.append(_sparse(rows_e, cols_e, vals_e, nz * n_pts, n_w))
-        slopes_rows.append(_sparse(rows_k, cols_k, vals_k, n * n_pts, n_w))
-        v_points += [index_nodes[s, k, j + 1, n:] for k in range(big_n) for j in range(d)]
-    slopes = ca.vertcat(*slopes_rows)
-
-    # Linear equations (at fixed T): kinematics q' = v at the points (slope / T - v), continuity for Legendre
-    g_lin = [ca.mtimes(slopes, w) / duration - w[np.concatenate(v_points)]]
-    if not radau:
-        for s in range(n_sc):
-            for k in range(big_n):
-                g_lin.append(w_x[s][:, k + 1] - sum(d_vec[r] * w[index_nodes[s, k, r]] for r in range(d + 1)))
-    g_lin = ca.vertcat(*g_lin)
+        links.append(_sparse(rows_l, cols_l, vals_l, n_link * big_n, n_w))
+    g_lin = ca.mtimes(ca.vertcat(*links), w)
 
     # Nonlinear equations: the dynamics at every point of every scenario
     z_all = [ca.reshape(ca.mtimes(e, w), nz, n_pts) for e in selections]
@@ -411,7 +439,8 @@ def transcribe_slew(
         for i, name in enumerate(form.drives):
             end[DRIVES.index(name)] = end[DRIVES.index(name)] + w_c[-1, i]
         u_end = ca.vertcat(end[0], 0, end[1], 0, end[2], 0)
-        residual_energy.append(energy(w_x[s][:, -1], u_end, p_s[s]) - v_ref_s[s])
+        x_end = ca.vertcat(w_x[s][:n, -1], w_x[s][n:, -1] / duration)
+        residual_energy.append(energy(x_end, u_end, p_s[s]) - v_ref_s[s])
     gram = ca.DM(spline.jerk_gram())
     jerk = sum(ca.bilin(gram, w_c[:, i], w_c[:, i]) for i in range(n_drv)) / duration**5
     if form.free_time:
@@ -443,8 +472,8 @@ def transcribe_slew(
         hess_blocks += ca.horzsplit(point.hessian.map(n_pts)(z, pp, lam_dyn), nz)
     hess_dyn = ca.mtimes(selection.T, ca.mtimes(ca.diagcat(*hess_blocks), selection))
     lagrangian_rest = lam_f * f
-    if form.free_time:  # T makes the kinematics, the limits and the energies nonlinear
-        lagrangian_rest += ca.dot(lam_g[:n_lin], g_lin) + ca.dot(lam_g[n_eq:], ca.vertcat(g_rest, g_energy))
+    if form.free_time:  # T makes the limits and the energies nonlinear
+        lagrangian_rest += ca.dot(lam_g[n_eq:], ca.vertcat(g_rest, g_energy))
     hess = ca.triu(ca.hessian(lagrangian_rest, w)[0] + hess_dyn)
     derivatives = {
         "jac_g": ca.Function("slew_jac_g", [w, par], [g, jac_g], ["x", "p"], ["g", "jac_g_x"]),
@@ -469,7 +498,7 @@ def transcribe_slew(
         index_c=index_drive[form.drives[0]],
         index_time=index_time,
         index_states=index_states,
-        index_nodes=index_nodes,
+        index_inner=index_inner,
         tau_points=tau_points,
         limit_rows=rows,
         energy_rows=energy_rows,

@@ -329,6 +329,8 @@ class SlewOptimizer:
 
         lbx, ubx = np.full(tr.n_w, -np.inf), np.full(tr.n_w, np.inf)
         for s, static in enumerate(statics):
+            if np.any(static.x[n:] != 0):  # V = T v, a product when T is free: a static start keeps it zero
+                raise ValueError("the NLP starts from a static state: its velocities must be zero")
             lbx[tr.index_states[s, 0]] = ubx[tr.index_states[s, 0]] = static.x
         for name, target in targets.items():
             idx = np.arange(tr.n_w)[tr.index_drive[name]]
@@ -380,7 +382,7 @@ class SlewOptimizer:
             profiles[name] = tr.spline.drive(coefficients + start, t_opt)
         energies, sways = [], []
         for s, (static, (x_star, v_ref, u_star)) in enumerate(zip(statics, ends, strict=True)):
-            x_end = w[tr.index_states[s, -1]]
+            x_end = w[tr.index_states[s, -1]] / np.repeat([1.0, t_opt], n)  # (q, V) -> (q, v)
             energies.append(float(tr.energy(x_end, u_star, static.p)) - v_ref)
             sways.append(_predicted_sway(model, static, x_end, x_star, u_star))
         return NlpSolution(
@@ -425,7 +427,8 @@ class SlewOptimizer:
             w[tr.index_drive[name]] = np.linalg.lstsq(basis, values, rcond=None)[0]
         if tr.index_time is not None:
             w[tr.index_time] = duration
-        tau_nodes = np.concatenate([np.arange(n_int)[:, None] / n_int, tr.tau_points], axis=1)
+        n = tr.n_q
+        t_inner = tr.tau_points[:, : tr.index_inner.shape[2]].ravel() * duration
         for s, static in enumerate(statics):
             held = {"slew": Hold(static.u[0]), "hoist": Hold(static.u[2]), "luff": Hold(0.0)}
             run = {**held, **guess}
@@ -439,8 +442,8 @@ class SlewOptimizer:
             if not sim.success:
                 raise OptimizationError(f"the initial-guess simulation failed: {sim.message}")
             states = CubicSpline(sim.t, sim.states)
-            w[tr.index_nodes[s].reshape(-1, tr.n_x)] = states(tau_nodes.ravel() * duration)
-            w[tr.index_states[s, -1]] = states(duration)
+            w[tr.index_states[s]] = states(np.arange(n_int + 1) * (duration / n_int)) * np.repeat([1.0, duration], n)
+            w[tr.index_inner[s].reshape(-1, n)] = states(t_inner)[:, :n]
         return w
 
 

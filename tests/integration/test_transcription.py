@@ -44,7 +44,9 @@ def test_assembled_jacobian_and_hessian_equal_automatic_differentiation(referenc
     )
     nlp, rng = tr.nlp, np.random.default_rng(7)
     w0 = np.zeros(tr.n_w)
-    w0[tr.index_nodes.reshape(-1, tr.n_x)] = np.tile(reference_crane.static.x, (tr.index_nodes[..., 0].size, 1))
+    x0 = reference_crane.static.x
+    w0[tr.index_states.reshape(-1, tr.n_x)] = x0
+    w0[tr.index_inner.reshape(-1, tr.n_q)] = x0[: tr.n_q]
     w0 += 1e-2 * rng.normal(size=tr.n_w)
     if tr.index_time is not None:
         w0[tr.index_time] = 14.0
