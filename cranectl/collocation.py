@@ -176,7 +176,10 @@ class PointFunctions:
         z, par = ca.SX.sym("z", nz), ca.SX.sym("P", n_p + 4 + n)
         p, scale = par[:n_p], par[n_p + 4 :]
         duration = z[nz - 1] if form.free_time else par[n_p]
-        q, v, a = z[:n], z[n : 2 * n] / duration, z[2 * n : 3 * n] / duration**2
+        if form.free_time:  # z holds the velocity v and its tau-derivative
+            q, v, a = z[:n], z[n : 2 * n], z[2 * n : 3 * n] / duration
+        else:  # z holds V = T v and its tau-derivative
+            q, v, a = z[:n], z[n : 2 * n] / duration, z[2 * n : 3 * n] / duration**2
         values = [par[n_p + 1], par[n_p + 2], par[n_p + 3]]
         rates: list[ca.SX] = [ca.SX(0), ca.SX(0), ca.SX(0)]
         for i, name in enumerate(form.drives):
@@ -220,10 +223,12 @@ class SlewTranscription:
     n_w : size of the decision vector; n_g : constraints, of which the first n_eq are equalities (= 0)
     index_drive : per optimised drive, the slice of its coefficients; index_c : the first drive's
     index_time : index of T when it is a variable, else None
-    index_states : (S, N+1, 2n) indices of the interval start states X_k = (q, V) of each scenario, with V = T q'
-        the velocity in the normalised time (the physical velocity is V / T)
-    index_inner : (S, N, n_inner, n) indices of q at the collocation points inside each interval (Radau: the
-        first d - 1 points, the last is X_{k+1}; Legendre: all d)
+    index_states : (S, N+1, 2n) indices of the interval start states X_k = (q, V) of each scenario: V = T q', the
+        velocity in the normalised time, when `tau_velocity`; else V = q'
+    index_inner : (S, N, n_inner, n or 2n) indices of q (and, with T free, q') at the collocation points inside
+        each interval (Radau: the first d - 1 points, the last is X_{k+1}; Legendre: all d)
+    tau_velocity : T is fixed and the velocities inside the intervals are eliminated (the state velocities are
+        V = T q'); with T free they are variables, the state velocities q' themselves
     tau_points : (N, d) normalised times of the collocation points
     limit_rows : slices of g holding the coefficient bounds, keyed '<drive>_speed', '<drive>_acceleration',
         'slew_jerk'
@@ -247,6 +252,7 @@ class SlewTranscription:
     index_time: int | None
     index_states: np.ndarray
     index_inner: np.ndarray
+    tau_velocity: bool
     tau_points: np.ndarray
     limit_rows: dict
     energy_rows: slice | None
@@ -306,24 +312,29 @@ def transcribe_slew(
     # linear in the positions, so it is no variable there and needs no kinematic row: the KKT system shrinks by
     # a third. Radau's last point is the interval's end, X_{k+1}, whose V one kinematic row ties to the
     # polynomial; Legendre's end X_{k+1} is tied to both polynomials' end values.
+    # With T a variable, V = T v would tie every velocity to T: there the inner points keep the physical
+    # velocity as a variable and a kinematic row q' = v each (measured: the time-optimal NLP took 44 iterations
+    # instead of 23 with the velocities eliminated).
     radau = options.scheme == "radau"
     inner = d - 1 if radau else d
+    eliminate = not form.free_time
+    width = n if eliminate else nx
     w_c = ca.MX.sym("c", n_c, n_drv)
     w_t = [ca.MX.sym("T")] if form.free_time else []
     w_x = [ca.MX.sym(f"X{s}", nx, big_n + 1) for s in range(n_sc)]
-    w_pts = [ca.MX.sym(f"Z{s}", n, big_n * inner) for s in range(n_sc)]
+    w_pts = [ca.MX.sym(f"Z{s}", width, big_n * inner) for s in range(n_sc)]
     w = ca.vertcat(ca.vec(w_c), *w_t, *[ca.vertcat(ca.vec(x), ca.vec(z)) for x, z in zip(w_x, w_pts, strict=True)])
     n_w = w.numel()
     index_drive = {name: slice(i * n_c, (i + 1) * n_c) for i, name in enumerate(form.drives)}
     index_time = n_c * n_drv if form.free_time else None
     first = n_c * n_drv + len(w_t)
-    per_scenario = nx * (big_n + 1) + n * big_n * inner
+    per_scenario = nx * (big_n + 1) + width * big_n * inner
     index_states = np.stack(
         [first + s * per_scenario + np.arange(nx * (big_n + 1)).reshape(big_n + 1, nx) for s in range(n_sc)]
     )
     index_inner = np.stack(
         [
-            first + s * per_scenario + nx * (big_n + 1) + np.arange(n * big_n * inner).reshape(big_n, inner, n)
+            first + s * per_scenario + nx * (big_n + 1) + np.arange(width * big_n * inner).reshape(big_n, inner, width)
             for s in range(n_sc)
         ]
     )
@@ -334,7 +345,7 @@ def transcribe_slew(
             return index_states[s, k, :n]
         if r > inner:  # Radau's end point
             return index_states[s, k + 1, :n]
-        return index_inner[s, k, r - 1]
+        return index_inner[s, k, r - 1, :n]
 
     def node_v(s: int, k: int, r: int) -> list[tuple[np.ndarray, float]]:
         """V at node r of interval k as (indices, weight) terms: a variable at X nodes, else the slope of q."""
@@ -342,6 +353,8 @@ def transcribe_slew(
             return [(index_states[s, k, n:], 1.0)]
         if r > inner:
             return [(index_states[s, k + 1, n:], 1.0)]
+        if not eliminate:
+            return [(index_inner[s, k, r - 1, n:], 1.0)]
         return [(node_q(s, k, m), big_n * c_mat[m, r - 1]) for m in range(d + 1)]
 
     block = n_p + 4 + n
@@ -359,7 +372,10 @@ def transcribe_slew(
     tau_points = (np.arange(big_n)[:, None] + tau_j[None, :]) / big_n
     b0 = spline.basis(tau_points.ravel(), 0)
     b1 = spline.basis(tau_points.ravel(), 1)
-    selections, links = [], []
+    selections: list[ca.DM] = []
+    links: list[ca.DM] = []
+    slopes: list[ca.DM] = []
+    v_points: list[np.ndarray] = []
     n_link = n if radau else nx
     for s in range(n_sc):
         rows_e: list[np.ndarray] = []
@@ -368,6 +384,9 @@ def transcribe_slew(
         rows_l: list[np.ndarray] = []
         cols_l: list[np.ndarray] = []
         vals_l: list[np.ndarray] = []
+        rows_k: list[np.ndarray] = []
+        cols_k: list[np.ndarray] = []
+        vals_k: list[np.ndarray] = []
 
         def put(rows: list, cols: list, vals: list, at: int, terms: list[tuple[np.ndarray, float]]) -> None:
             for idx, weight in terms:
@@ -393,19 +412,28 @@ def transcribe_slew(
                     cols_e.append(np.array([index_time]))
                     vals_e.append(np.ones(1))
             at = k * n_link
-            if radau:  # V_{k+1} = N sum_m C_md q_m, the slope at the interval's end
+            if radau and eliminate:  # V_{k+1} = N sum_m C_md q_m, the slope at the interval's end
                 put(rows_l, cols_l, vals_l, at, [(index_states[s, k + 1, n:], 1.0)])
                 put(rows_l, cols_l, vals_l, at, [(node_q(s, k, m), -big_n * c_mat[m, d - 1]) for m in range(d + 1)])
-            else:  # X_{k+1} = sum_r D_r x_r for q and V
+            elif not radau:  # X_{k+1} = sum_r D_r x_r for q and the velocity
                 put(rows_l, cols_l, vals_l, at, [(index_states[s, k + 1, :n], 1.0)])
                 put(rows_l, cols_l, vals_l, at, [(node_q(s, k, r), -d_vec[r]) for r in range(d + 1)])
                 put(rows_l, cols_l, vals_l, at + n, [(index_states[s, k + 1, n:], 1.0)])
                 for r in range(d + 1):
                     terms = [(idx, -d_vec[r] * weight) for idx, weight in node_v(s, k, r)]
                     put(rows_l, cols_l, vals_l, at + n, terms)
+            if not eliminate:  # q' = v at every point: N sum_m C_mj q_m / T - v_j
+                for j in range(d):
+                    at_j = (k * d + j) * n
+                    put(rows_k, cols_k, vals_k, at_j, [(node_q(s, k, m), big_n * c_mat[m, j]) for m in range(d + 1)])
+                    v_points.append(node_v(s, k, j + 1)[0][0])
         selections.append(_sparse(rows_e, cols_e, vals_e, nz * n_pts, n_w))
-        links.append(_sparse(rows_l, cols_l, vals_l, n_link * big_n, n_w))
-    g_lin = ca.mtimes(ca.vertcat(*links), w)
+        if rows_l:
+            links.append(_sparse(rows_l, cols_l, vals_l, n_link * big_n, n_w))
+        if rows_k:
+            slopes.append(_sparse(rows_k, cols_k, vals_k, n * n_pts, n_w))
+    g_lin = [ca.mtimes(ca.vertcat(*slopes), w) / duration - w[np.concatenate(v_points)]] if slopes else []
+    g_lin = ca.vertcat(*g_lin, *[ca.mtimes(link, w) for link in links])
 
     # Nonlinear equations: the dynamics at every point of every scenario
     z_all = [ca.reshape(ca.mtimes(e, w), nz, n_pts) for e in selections]
@@ -439,7 +467,7 @@ def transcribe_slew(
         for i, name in enumerate(form.drives):
             end[DRIVES.index(name)] = end[DRIVES.index(name)] + w_c[-1, i]
         u_end = ca.vertcat(end[0], 0, end[1], 0, end[2], 0)
-        x_end = ca.vertcat(w_x[s][:n, -1], w_x[s][n:, -1] / duration)
+        x_end = ca.vertcat(w_x[s][:n, -1], w_x[s][n:, -1] / duration) if eliminate else w_x[s][:, -1]
         residual_energy.append(energy(x_end, u_end, p_s[s]) - v_ref_s[s])
     gram = ca.DM(spline.jerk_gram())
     jerk = sum(ca.bilin(gram, w_c[:, i], w_c[:, i]) for i in range(n_drv)) / duration**5
@@ -472,8 +500,8 @@ def transcribe_slew(
         hess_blocks += ca.horzsplit(point.hessian.map(n_pts)(z, pp, lam_dyn), nz)
     hess_dyn = ca.mtimes(selection.T, ca.mtimes(ca.diagcat(*hess_blocks), selection))
     lagrangian_rest = lam_f * f
-    if form.free_time:  # T makes the limits and the energies nonlinear
-        lagrangian_rest += ca.dot(lam_g[n_eq:], ca.vertcat(g_rest, g_energy))
+    if form.free_time:  # T makes the kinematics, the limits and the energies nonlinear
+        lagrangian_rest += ca.dot(lam_g[:n_lin], g_lin) + ca.dot(lam_g[n_eq:], ca.vertcat(g_rest, g_energy))
     hess = ca.triu(ca.hessian(lagrangian_rest, w)[0] + hess_dyn)
     derivatives = {
         "jac_g": ca.Function("slew_jac_g", [w, par], [g, jac_g], ["x", "p"], ["g", "jac_g_x"]),
@@ -499,6 +527,7 @@ def transcribe_slew(
         index_time=index_time,
         index_states=index_states,
         index_inner=index_inner,
+        tau_velocity=eliminate,
         tau_points=tau_points,
         limit_rows=rows,
         energy_rows=energy_rows,

@@ -328,10 +328,9 @@ class SlewOptimizer:
         par = tr.parameters(duration, blocks)
 
         lbx, ubx = np.full(tr.n_w, -np.inf), np.full(tr.n_w, np.inf)
+        scale = np.repeat([1.0, duration if tr.tau_velocity else 1.0], n)  # state (q, v) -> the NLP's (q, V)
         for s, static in enumerate(statics):
-            if np.any(static.x[n:] != 0):  # V = T v, a product when T is free: a static start keeps it zero
-                raise ValueError("the NLP starts from a static state: its velocities must be zero")
-            lbx[tr.index_states[s, 0]] = ubx[tr.index_states[s, 0]] = static.x
+            lbx[tr.index_states[s, 0]] = ubx[tr.index_states[s, 0]] = static.x * scale
         for name, target in targets.items():
             idx = np.arange(tr.n_w)[tr.index_drive[name]]
             # value, rate and second derivative vanish at the start and reach the target at rest at T
@@ -382,7 +381,7 @@ class SlewOptimizer:
             profiles[name] = tr.spline.drive(coefficients + start, t_opt)
         energies, sways = [], []
         for s, (static, (x_star, v_ref, u_star)) in enumerate(zip(statics, ends, strict=True)):
-            x_end = w[tr.index_states[s, -1]] / np.repeat([1.0, t_opt], n)  # (q, V) -> (q, v)
+            x_end = w[tr.index_states[s, -1]] / scale
             energies.append(float(tr.energy(x_end, u_star, static.p)) - v_ref)
             sways.append(_predicted_sway(model, static, x_end, x_star, u_star))
         return NlpSolution(
@@ -442,8 +441,10 @@ class SlewOptimizer:
             if not sim.success:
                 raise OptimizationError(f"the initial-guess simulation failed: {sim.message}")
             states = CubicSpline(sim.t, sim.states)
-            w[tr.index_states[s]] = states(np.arange(n_int + 1) * (duration / n_int)) * np.repeat([1.0, duration], n)
-            w[tr.index_inner[s].reshape(-1, n)] = states(t_inner)[:, :n]
+            scale = np.repeat([1.0, duration if tr.tau_velocity else 1.0], n)  # state (q, v) -> the NLP's (q, V)
+            w[tr.index_states[s]] = states(np.arange(n_int + 1) * (duration / n_int)) * scale
+            width = tr.index_inner.shape[3]
+            w[tr.index_inner[s].reshape(-1, width)] = states(t_inner)[:, :width]
         return w
 
 

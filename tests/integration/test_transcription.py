@@ -46,7 +46,8 @@ def test_assembled_jacobian_and_hessian_equal_automatic_differentiation(referenc
     w0 = np.zeros(tr.n_w)
     x0 = reference_crane.static.x
     w0[tr.index_states.reshape(-1, tr.n_x)] = x0
-    w0[tr.index_inner.reshape(-1, tr.n_q)] = x0[: tr.n_q]
+    width = tr.index_inner.shape[3]
+    w0[tr.index_inner.reshape(-1, width)] = x0[:width]
     w0 += 1e-2 * rng.normal(size=tr.n_w)
     if tr.index_time is not None:
         w0[tr.index_time] = 14.0
