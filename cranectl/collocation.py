@@ -307,14 +307,13 @@ def transcribe_slew(
     tau_j, c_mat, d_vec = collocation_weights(d, options.scheme)
 
     # Decision vector: the drives' coefficients, T if free, then per scenario the interval start states
-    # X_k = (q_k, V_k) and the positions q at the collocation points inside each interval. V = T q' is the
-    # velocity in the normalised time. Inside an interval it is the tau-derivative of the position polynomial,
-    # linear in the positions, so it is no variable there and needs no kinematic row: the KKT system shrinks by
-    # a third. Radau's last point is the interval's end, X_{k+1}, whose V one kinematic row ties to the
-    # polynomial; Legendre's end X_{k+1} is tied to both polynomials' end values.
-    # With T a variable, V = T v would tie every velocity to T: there the inner points keep the physical
-    # velocity as a variable and a kinematic row q' = v each (measured: the time-optimal NLP took 44 iterations
-    # instead of 23 with the velocities eliminated).
+    # X_k = (q_k, V_k) and the states at the collocation points inside each interval. With T fixed, V = T q' is
+    # the velocity in the normalised time: inside an interval it is the tau-derivative of the position
+    # polynomial, linear in the positions, so the inner points hold q alone and need no kinematic row (the KKT
+    # system shrinks by a third); Radau's end point X_{k+1} has one kinematic row, Legendre's end is tied to both
+    # polynomials' end values. With T a variable, V = T q' would tie every velocity to T (the time-optimal NLP
+    # then took 44 iterations instead of 23, measured): there V = q', and every collocation point holds (q, q')
+    # with a kinematic row q' = slope / T.
     radau = options.scheme == "radau"
     inner = d - 1 if radau else d
     eliminate = not form.free_time
