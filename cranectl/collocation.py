@@ -366,8 +366,8 @@ def transcribe_slew(
     point_par = [ca.vertcat(b[:n_p], par[0], b[n_p : n_p + 3], b[n_p + 4 :]) for b in scen]
 
     # Every point quantity is linear in w: q by selection, V as above, V^tau = N sum_r C_rj V_r, the drives and
-    # their tau-derivatives by the spline basis, T by selection: z_k = E_k w. The kinematic and continuity rows
-    # are linear too: g_lin = L w.
+    # their tau-derivatives by the spline basis, T by selection: z_k = E_k w. The end and continuity rows are
+    # linear too (L w); with T free, the kinematic rows slope / T - q' are not.
     tau_points = (np.arange(big_n)[:, None] + tau_j[None, :]) / big_n
     b0 = spline.basis(tau_points.ravel(), 0)
     b1 = spline.basis(tau_points.ravel(), 1)
