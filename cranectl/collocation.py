@@ -260,6 +260,10 @@ class SlewTranscription:
     n_params: int
     block: int
 
+    def state_scale(self, duration: float) -> np.ndarray:
+        """Factors (2n) from a state (q, v) to the NLP's (q, V) at X nodes: V = T v when `tau_velocity`."""
+        return np.repeat([1.0, duration if self.tau_velocity else 1.0], self.n_q)
+
     def parameters(
         self,
         duration: float,

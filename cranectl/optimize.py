@@ -328,7 +328,7 @@ class SlewOptimizer:
         par = tr.parameters(duration, blocks)
 
         lbx, ubx = np.full(tr.n_w, -np.inf), np.full(tr.n_w, np.inf)
-        scale = np.repeat([1.0, duration if tr.tau_velocity else 1.0], n)  # state (q, v) -> the NLP's (q, V)
+        scale = tr.state_scale(duration)
         for s, static in enumerate(statics):
             lbx[tr.index_states[s, 0]] = ubx[tr.index_states[s, 0]] = static.x * scale
         for name, target in targets.items():
@@ -426,7 +426,6 @@ class SlewOptimizer:
             w[tr.index_drive[name]] = np.linalg.lstsq(basis, values, rcond=None)[0]
         if tr.index_time is not None:
             w[tr.index_time] = duration
-        n = tr.n_q
         t_inner = tr.tau_points[:, : tr.index_inner.shape[2]].ravel() * duration
         for s, static in enumerate(statics):
             held = {"slew": Hold(static.u[0]), "hoist": Hold(static.u[2]), "luff": Hold(0.0)}
@@ -441,8 +440,7 @@ class SlewOptimizer:
             if not sim.success:
                 raise OptimizationError(f"the initial-guess simulation failed: {sim.message}")
             states = CubicSpline(sim.t, sim.states)
-            scale = np.repeat([1.0, duration if tr.tau_velocity else 1.0], n)  # state (q, v) -> the NLP's (q, V)
-            w[tr.index_states[s]] = states(np.arange(n_int + 1) * (duration / n_int)) * scale
+            w[tr.index_states[s]] = states(np.arange(n_int + 1) * (duration / n_int)) * tr.state_scale(duration)
             width = tr.index_inner.shape[3]
             w[tr.index_inner[s].reshape(-1, width)] = states(t_inner)[:, :width]
         return w
