@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+import scipy.sparse as sp
 
 from cranectl.drives import BSplineDrive
 from cranectl.model import CraneModel
@@ -122,15 +123,44 @@ class SplineSpec:
         return BSplineDrive(knots=knots, coefficients=tuple(float(c) for c in coefficients), degree=self.degree)
 
 
-def _sparse(rows: list, cols: list, vals: list, n_rows: int, n_cols: int) -> ca.DM:
-    """The sparse matrix of the triplets, duplicates summed (CasADi's triplet constructor keeps only one)."""
+def _sparse(rows: list, cols: list, vals: list, n_rows: int, n_cols: int) -> sp.csc_matrix:
+    """The sparse matrix of the triplets, duplicates summed and zeros dropped."""
     r, c, v = (np.concatenate(a) for a in (rows, cols, vals))
-    keys, where = np.unique(r.astype(np.int64) * n_cols + c, return_inverse=True)
-    sums = np.bincount(where, weights=v)
-    keep = sums != 0
-    return ca.DM.triplet(
-        (keys[keep] // n_cols).tolist(), (keys[keep] % n_cols).tolist(), sums[keep].tolist(), n_rows, n_cols
-    )
+    matrix = sp.coo_matrix((v, (r, c)), shape=(n_rows, n_cols)).tocsc()
+    matrix.sum_duplicates()
+    matrix.eliminate_zeros()
+    return matrix
+
+
+def _dm(matrix: sp.spmatrix) -> ca.DM:
+    """The same sparse matrix as a CasADi DM."""
+    csc = sp.csc_matrix(matrix)
+    csc.sort_indices()
+    sparsity = ca.Sparsity(csc.shape[0], csc.shape[1], csc.indptr.tolist(), csc.indices.tolist())
+    return ca.DM(sparsity, csc.data)
+
+
+def _scatter(
+    rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, sources: np.ndarray, n_source: int, shape: tuple[int, int]
+) -> tuple[ca.Sparsity, ca.DM]:
+    """A matrix linear in a vector x (n_source): the sum of the terms vals_t x[sources_t] at (rows_t, cols_t).
+
+    Returns its sparsity S and the matrix M whose product M @ x gives its nonzeros in S's (column-major) order.
+    """
+    keys, position = np.unique(cols.astype(np.int64) * shape[0] + rows, return_inverse=True)
+    sparsity = ca.Sparsity.triplet(shape[0], shape[1], (keys % shape[0]).tolist(), (keys // shape[0]).tolist())
+    return sparsity, _dm(sp.coo_matrix((vals, (position, sources)), shape=(keys.size, n_source)))
+
+
+def _row_products(first: sp.csr_matrix, second: sp.csr_matrix) -> tuple[np.ndarray, ...]:
+    """For each t, all products first[t, a] * second[t, b]: (t, a, b, value), vectorised over t."""
+    c1, c2 = np.diff(first.indptr), np.diff(second.indptr)
+    counts = c1 * c2
+    t = np.repeat(np.arange(counts.size), counts)
+    k = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    i1 = first.indptr[t] + k // c2[t]
+    i2 = second.indptr[t] + k % c2[t]
+    return t, first.indices[i1], second.indices[i2], first.data[i1] * second.data[i2]
 
 
 def collocation_weights(degree: int, scheme: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -165,7 +195,7 @@ class PointFunctions:
 
     residual: ca.Function  # (z, P) -> r
     jacobian: ca.Function  # (z, P) -> dr/dz (n x nz)
-    hessian: ca.Function  # (z, P, lam) -> d^2 (lam . r) / dz^2 (nz x nz, symmetric)
+    hessian: ca.Function  # (z, P, lam) -> d^2 (lam . r) / dz^2, its upper triangle (nz x nz)
     form: NlpForm = NlpForm()
 
     @staticmethod
@@ -200,7 +230,7 @@ class PointFunctions:
         form = form or NlpForm()
         z, par, r = PointFunctions._symbols(model, form)
         lam = ca.SX.sym("lam", model.coords.n)
-        hess = ca.hessian(ca.dot(lam, r), z)[0]
+        hess = ca.triu(ca.hessian(ca.dot(lam, r), z)[0])
         return PointFunctions(
             residual=ca.Function("colloc_residual", [z, par], [r], ["z", "P"], ["r"]),
             jacobian=ca.Function("colloc_jacobian", [z, par], [ca.jacobian(r, z)], ["z", "P"], ["J"]),
@@ -375,9 +405,9 @@ def transcribe_slew(
     tau_points = (np.arange(big_n)[:, None] + tau_j[None, :]) / big_n
     b0 = spline.basis(tau_points.ravel(), 0)
     b1 = spline.basis(tau_points.ravel(), 1)
-    selections: list[ca.DM] = []
-    links: list[ca.DM] = []
-    slopes: list[ca.DM] = []
+    selections: list[sp.csc_matrix] = []
+    links: list[sp.csc_matrix] = []
+    slopes: list[sp.csc_matrix] = []
     v_points: list[np.ndarray] = []
     n_link = n if radau else nx
     for s in range(n_sc):
@@ -435,11 +465,11 @@ def transcribe_slew(
             links.append(_sparse(rows_l, cols_l, vals_l, n_link * big_n, n_w))
         if rows_k:
             slopes.append(_sparse(rows_k, cols_k, vals_k, n * n_pts, n_w))
-    g_lin = [ca.mtimes(ca.vertcat(*slopes), w) / duration - w[np.concatenate(v_points)]] if slopes else []
-    g_lin = ca.vertcat(*g_lin, *[ca.mtimes(link, w) for link in links])
+    g_lin = [ca.mtimes(_dm(sp.vstack(slopes)), w) / duration - w[np.concatenate(v_points)]] if slopes else []
+    g_lin = ca.vertcat(*g_lin, *[ca.mtimes(_dm(link), w) for link in links])
 
     # Nonlinear equations: the dynamics at every point of every scenario
-    z_all = [ca.reshape(ca.mtimes(e, w), nz, n_pts) for e in selections]
+    z_all = [ca.reshape(ca.mtimes(_dm(e), w), nz, n_pts) for e in selections]
     g_dyn = ca.vertcat(*[ca.vec(point.residual.map(n_pts)(z, pp)) for z, pp in zip(z_all, point_par, strict=True)])
 
     # Drive limits on the derivative coefficients: they bound the derivative over the whole of [0, T]
@@ -484,28 +514,50 @@ def transcribe_slew(
         energy_rows = None
     g = ca.vertcat(g_lin, g_dyn, g_rest, g_energy)
 
-    # Exact derivatives: the linear parts by AD, the dynamics point by point: J = diag(J_k) E, H = E^T diag(H_k) E
-    selection = ca.vertcat(*selections)
-    jac_blocks = []
-    for z, pp in zip(z_all, point_par, strict=True):
-        jac_blocks += ca.horzsplit(point.jacobian.map(n_pts)(z, pp), nz)
+    # Exact derivatives: the linear parts by AD, the dynamics point by point: J = diag(J_k) E, H = E^T diag(H_k) E.
+    # Both products are linear in the point derivatives' nonzeros, so they are precomputed as one sparse matrix
+    # each (the MX products of sparse matrices took 15 of the full NLP's 24 ms per Hessian, measured).
+    selection = sp.csr_matrix(sp.vstack(selections))
+    n_dyn = n * n_pts * n_sc
+    jac_pattern = np.array(point.jacobian.sparsity_out(0).get_triplet()).reshape(2, -1)
+    blocks = np.arange(n_pts * n_sc)[:, None]
+    rows_j, sel_j = (blocks * n + jac_pattern[0]).ravel(), (blocks * nz + jac_pattern[1]).ravel()
+    picked = selection[sel_j]
+    counts = np.diff(picked.indptr)
+    sources = np.repeat(np.arange(rows_j.size), counts)
+    jac_sparsity, jac_map = _scatter(
+        np.repeat(rows_j, counts), picked.indices, picked.data, sources, rows_j.size, (n_dyn, n_w)
+    )
+    jac_nz = [point.jacobian.map(n_pts)(z, pp).nz[:] for z, pp in zip(z_all, point_par, strict=True)]
     jac_g = ca.vertcat(
         ca.jacobian(g_lin, w),
-        ca.mtimes(ca.diagcat(*jac_blocks), selection),
+        ca.MX(jac_sparsity, ca.mtimes(jac_map, ca.vertcat(*jac_nz))),
         ca.jacobian(g_rest, w),
         ca.jacobian(g_energy, w),
     )
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.numel())
-    hess_blocks = []
     n_lin = g_lin.numel()
+    hess_pattern = np.array(point.hessian.sparsity_out(0).get_triplet()).reshape(2, -1)
+    if np.any(hess_pattern[0] > hess_pattern[1]):
+        raise ValueError("the point Hessian must be its upper triangle")
+    first_i, second_i = ((blocks * nz + hess_pattern[k]).ravel() for k in (0, 1))
+    t, a, b, v = _row_products(selection[first_i], selection[second_i])
+    off = first_i[t] != second_i[t]  # an entry above the diagonal stands for its mirror image too
+    rows_h, cols_h = np.concatenate([a, b[off]]), np.concatenate([b, a[off]])
+    vals_h, src_h = np.concatenate([v, v[off]]), np.concatenate([t, t[off]])
+    upper = rows_h <= cols_h
+    hess_sparsity, hess_map = _scatter(
+        rows_h[upper], cols_h[upper], vals_h[upper], src_h[upper], first_i.size, (n_w, n_w)
+    )
+    hess_nz = []
     for s, (z, pp) in enumerate(zip(z_all, point_par, strict=True)):
         lam_dyn = ca.reshape(lam_g[n_lin + s * n * n_pts : n_lin + (s + 1) * n * n_pts], n, n_pts)
-        hess_blocks += ca.horzsplit(point.hessian.map(n_pts)(z, pp, lam_dyn), nz)
-    hess_dyn = ca.mtimes(selection.T, ca.mtimes(ca.diagcat(*hess_blocks), selection))
+        hess_nz.append(point.hessian.map(n_pts)(z, pp, lam_dyn).nz[:])
+    hess_dyn = ca.MX(hess_sparsity, ca.mtimes(hess_map, ca.vertcat(*hess_nz)))
     lagrangian_rest = lam_f * f
     if form.free_time:  # T makes the kinematics, the limits and the energies nonlinear
         lagrangian_rest += ca.dot(lam_g[:n_lin], g_lin) + ca.dot(lam_g[n_eq:], ca.vertcat(g_rest, g_energy))
-    hess = ca.triu(ca.hessian(lagrangian_rest, w)[0] + hess_dyn)
+    hess = ca.triu(ca.hessian(lagrangian_rest, w)[0]) + hess_dyn
     derivatives = {
         "jac_g": ca.Function("slew_jac_g", [w, par], [g, jac_g], ["x", "p"], ["g", "jac_g_x"]),
         "hess_lag": ca.Function(
