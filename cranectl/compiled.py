@@ -38,6 +38,7 @@ __all__ = [
     "CACHE_ENV",
     "CFLAGS",
     "NATIVE",
+    "RESIDUAL_OPTIONS",
     "STATE_ONLY",
     "BuildRecord",
     "CompileError",
@@ -49,6 +50,7 @@ __all__ = [
     "compiled_model",
     "compiled_point_functions",
     "ode_jacobian",
+    "residual_jacobian",
     "with_ode_jacobian",
 ]
 
@@ -334,15 +336,37 @@ def with_ode_jacobian(model: CraneModel) -> CraneModel:
     return replace(model, ode=custom)
 
 
+def residual_jacobian(point: PointFunctions) -> ca.Function:
+    """The residual's Jacobian in the layout CasADi's External expects (``jac_colloc_residual``), with P not
+    differentiable (call the residual with `RESIDUAL_OPTIONS`).
+
+    CasADi differentiates the NLP's constraints once, for the multipliers it reports; through a compiled
+    residual it needs this Function. It calls ``colloc_jacobian``, so a library with both holds that code once.
+    """
+    z, par = point.residual.mx_in()
+    r = ca.MX.sym("out_r", point.residual.sparsity_out(0))
+    return ca.Function(
+        "jac_colloc_residual",
+        [z, par, r],
+        [point.jacobian(z, par), ca.MX(r.numel(), par.numel())],
+        ["z", "P", "out_r"],
+        ["jac_r_z", "jac_r_P"],
+    )
+
+
+# The point parameters P are data of the NLP, never differentiated (as `residual_jacobian` assumes)
+RESIDUAL_OPTIONS = {"is_diff_in": [True, False]}
+
+
 def compiled_point_functions(
     model: CraneModel, directory: Path | None = None, form: NlpForm | None = None
 ) -> PointFunctions:
-    """The collocation NLP's per-point Jacobian and Hessian as compiled C (or the VM ones if that fails).
+    """The collocation NLP's per-point residual, Jacobian and Hessian as compiled C (or the VM ones if that fails).
 
-    The residual stays in the VM: it is cheap, and CasADi differentiates it for its own bookkeeping (the
-    gradient of the Lagrangian), which a compiled External cannot do. The Jacobian (about 140k instructions)
-    and the Hessian (about 420k) are two libraries built side by side by two compiler processes and cached like
-    the model's, so only the first optimisation of a structure pays for gcc.
+    The residual and its Jacobian (6k and 57k SX instructions for the full crane) share one library, the
+    Hessian's upper triangle (148k) has its own; the two are built side by side by two compiler processes and
+    cached like the model's, so only the first optimisation of a structure pays for gcc. The compiled residual
+    took the reduced NLP's constraint evaluations from 3.5 to 0.35 ms (measured).
     """
     form = form or NlpForm()
     residual = PointFunctions.residual_of(model, form)
@@ -359,19 +383,22 @@ def compiled_point_functions(
         with lock:  # formed once, by whichever library is built first
             if not point:
                 point.append(PointFunctions.of(model, form))
-        return [(point[0].jacobian, point[0].hessian)[index]]
+        pf = point[0]
+        return [[pf.residual, residual_jacobian(pf), pf.jacobian], [pf.hessian]][index]
 
-    recipes = [
-        Recipe((fn,), f"{fn}\0{key}", lambda i=i: derivative(i))
-        for i, fn in enumerate(("colloc_jacobian", "colloc_hessian"))
-    ]
+    libraries = (("colloc_residual", "jac_colloc_residual", "colloc_jacobian"), ("colloc_hessian",))
+    recipes = [Recipe(names, "\0".join([*names, key]), lambda i=i: derivative(i)) for i, names in enumerate(libraries)]
+    options = {"colloc_residual": RESIDUAL_OPTIONS}
     with ThreadPoolExecutor(max_workers=2) as pool:
-        first = pool.submit(compile_functions, f"{label}_jac", recipes[0], directory)
+        first = pool.submit(compile_functions, f"{label}_jac", recipes[0], directory, options)
         second = pool.submit(compile_functions, f"{label}_hess", recipes[1], directory)
-        (jacobian,), _ = first.result()
+        (residual, _, jacobian), _ = first.result()
         (hessian,), _ = second.result()
     return PointFunctions(residual=residual, jacobian=jacobian, hessian=hessian, form=form)
 
 
 # The code that derives a Recipe's Functions, part of its key; read at import, like _RULE_SOURCE
-_DERIVATION_SOURCE = {"ode": inspect.getsource(ode_jacobian), "point": inspect.getsource(PointFunctions)}
+_DERIVATION_SOURCE = {
+    "ode": inspect.getsource(ode_jacobian),
+    "point": inspect.getsource(PointFunctions) + inspect.getsource(residual_jacobian),
+}
