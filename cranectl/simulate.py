@@ -318,10 +318,20 @@ class _Stepper:
         return ca.Function("rk4_step_h", [x, t, h, p], [x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
 
 
-def _crosses(name: str, before: float, after: float) -> bool:
+def _crosses(name: str, before: np.ndarray, after: np.ndarray) -> np.ndarray:
     # A touchdown that left the load in the air (the rope pulls harder than its weight) puts it exactly on the
     # ground, touchdown value 0: sinking from there is a new touchdown too, or the load would fall through.
-    return before > 0 >= after or (name == "touchdown" and before == 0 > after)
+    return ((before > 0) & (after <= 0)) | ((name == "touchdown") & (before == 0) & (after < 0))
+
+
+def _first_crossing(values_prev: np.ndarray, values: np.ndarray, mode: int) -> int | None:
+    """Index of the first of the rows (k, 4) at which an event watched in `mode` changes sign, or None."""
+    crossed = [
+        _crosses(name, values_prev[:, EVENT_NAMES.index(name)], values[:, EVENT_NAMES.index(name)])
+        for name in WATCHED[mode]
+    ]
+    rows = np.flatnonzero(np.any(crossed, axis=0))
+    return int(rows[0]) if rows.size else None
 
 
 def _watched_crossing(values_prev: np.ndarray, values: np.ndarray, mode: int) -> list[str]:
@@ -462,7 +472,7 @@ def simulate(
             break
         ev = stepper.events(block, u_grid[i + 1 : i + 1 + count], p)
         prev = np.vstack([np.array(contact.events(states[i], u_grid[i], p)).ravel(), ev[:-1]])
-        hit = next((j for j in range(count) if _watched_crossing(prev[j], ev[j], mode)), None)
+        hit = _first_crossing(prev, ev, mode)
         if hit is None:
             states[i + 1 : i + 1 + count] = block
             modes[i + 1 : i + 1 + count] = mode
