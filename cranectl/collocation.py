@@ -469,7 +469,8 @@ def transcribe_slew(
     g_lin = ca.vertcat(*g_lin, *[ca.mtimes(_dm(link), w) for link in links])
 
     # Nonlinear equations: the dynamics at every point of every scenario
-    z_all = [ca.reshape(ca.mtimes(_dm(e), w), nz, n_pts) for e in selections]
+    selections_dm = [_dm(e) for e in selections]
+    z_all = [ca.reshape(ca.mtimes(e, w), nz, n_pts) for e in selections_dm]
     g_dyn = ca.vertcat(*[ca.vec(point.residual.map(n_pts)(z, pp)) for z, pp in zip(z_all, point_par, strict=True)])
 
     # Drive limits on the derivative coefficients: they bound the derivative over the whole of [0, T]
@@ -494,7 +495,11 @@ def transcribe_slew(
     names = model.outputs.name_out()
     total = out[names.index("kinetic_energy")] + out[names.index("potential_energy")]
     energy = ca.Function("energy", [xs_e, us_e, ps_e], [total], ["x", "u", "p"], ["energy"])
+    energy_hessian = ca.Function(
+        "energy_hessian", [xs_e, us_e, ps_e], [ca.hessian(total, ca.vertcat(xs_e, us_e))[0]], ["x", "u", "p"], ["H"]
+    )
     residual_energy = []
+    hess_energy = ca.MX(n_w, n_w)  # of the objective's energy term, at fixed T
     for s in range(n_sc):
         end = [start_s[s][0], start_s[s][1], start_s[s][2]]
         for i, name in enumerate(form.drives):
@@ -502,6 +507,9 @@ def transcribe_slew(
         u_end = ca.vertcat(end[0], 0, end[1], 0, end[2], 0)
         x_end = ca.vertcat(w_x[s][:n, -1], w_x[s][n:, -1] / duration) if eliminate else w_x[s][:, -1]
         residual_energy.append(energy(x_end, u_end, p_s[s]) - v_ref_s[s])
+        if not form.free_time:  # (x_end, u_end) is linear in w: H = L^T H_E L
+            ends = ca.jacobian(ca.vertcat(x_end, u_end), w)
+            hess_energy += ca.mtimes(ends.T, ca.mtimes(energy_hessian(x_end, u_end, p_s[s]), ends)) / n_sc
     gram = ca.DM(spline.jerk_gram())
     jerk = sum(ca.bilin(gram, w_c[:, i], w_c[:, i]) for i in range(n_drv)) / duration**5
     if form.free_time:
@@ -515,23 +523,17 @@ def transcribe_slew(
     g = ca.vertcat(g_lin, g_dyn, g_rest, g_energy)
 
     # Exact derivatives: the linear parts by AD, the dynamics point by point: J = diag(J_k) E, H = E^T diag(H_k) E.
-    # Both products are linear in the point derivatives' nonzeros, so they are precomputed as one sparse matrix
-    # each (the MX products of sparse matrices took 15 of the full NLP's 24 ms per Hessian, measured).
+    # H is linear in the point Hessians' nonzeros, so it is one precomputed sparse matrix times them: as an MX
+    # product of sparse matrices it took 15 of the full NLP's 24 ms per Hessian (measured). For J the MX product is
+    # as fast and cheaper to build.
     selection = sp.csr_matrix(sp.vstack(selections))
-    n_dyn = n * n_pts * n_sc
-    jac_pattern = np.array(point.jacobian.sparsity_out(0).get_triplet()).reshape(2, -1)
     blocks = np.arange(n_pts * n_sc)[:, None]
-    rows_j, sel_j = (blocks * n + jac_pattern[0]).ravel(), (blocks * nz + jac_pattern[1]).ravel()
-    picked = selection[sel_j]
-    counts = np.diff(picked.indptr)
-    sources = np.repeat(np.arange(rows_j.size), counts)
-    jac_sparsity, jac_map = _scatter(
-        np.repeat(rows_j, counts), picked.indices, picked.data, sources, rows_j.size, (n_dyn, n_w)
-    )
-    jac_nz = [point.jacobian.map(n_pts)(z, pp).nz[:] for z, pp in zip(z_all, point_par, strict=True)]
+    jac_blocks = []
+    for z, pp in zip(z_all, point_par, strict=True):
+        jac_blocks += ca.horzsplit(point.jacobian.map(n_pts)(z, pp), nz)
     jac_g = ca.vertcat(
         ca.jacobian(g_lin, w),
-        ca.MX(jac_sparsity, ca.mtimes(jac_map, ca.vertcat(*jac_nz))),
+        ca.mtimes(ca.diagcat(*jac_blocks), ca.vertcat(*selections_dm)),
         ca.jacobian(g_rest, w),
         ca.jacobian(g_energy, w),
     )
@@ -554,10 +556,12 @@ def transcribe_slew(
         lam_dyn = ca.reshape(lam_g[n_lin + s * n * n_pts : n_lin + (s + 1) * n * n_pts], n, n_pts)
         hess_nz.append(point.hessian.map(n_pts)(z, pp, lam_dyn).nz[:])
     hess_dyn = ca.MX(hess_sparsity, ca.mtimes(hess_map, ca.vertcat(*hess_nz)))
-    lagrangian_rest = lam_f * f
     if form.free_time:  # T makes the kinematics, the limits and the energies nonlinear
-        lagrangian_rest += ca.dot(lam_g[:n_lin], g_lin) + ca.dot(lam_g[n_eq:], ca.vertcat(g_rest, g_energy))
-    hess = ca.triu(ca.hessian(lagrangian_rest, w)[0]) + hess_dyn
+        lagrangian_rest = lam_f * f + ca.dot(lam_g[:n_lin], g_lin) + ca.dot(lam_g[n_eq:], ca.vertcat(g_rest, g_energy))
+        hess_rest = ca.hessian(lagrangian_rest, w)[0]
+    else:  # the SX Hessian of the energy, not CasADi's MX one through the whole graph (0.04 against 0.15 s to build)
+        hess_rest = lam_f * (hess_energy + jerk_weight * ca.hessian(jerk, w)[0])
+    hess = ca.triu(hess_rest) + hess_dyn
     derivatives = {
         "jac_g": ca.Function("slew_jac_g", [w, par], [g, jac_g], ["x", "p"], ["g", "jac_g_x"]),
         "hess_lag": ca.Function(
