@@ -526,8 +526,6 @@ def transcribe_slew(
     # H is linear in the point Hessians' nonzeros, so it is one precomputed sparse matrix times them: as an MX
     # product of sparse matrices it took 15 of the full NLP's 24 ms per Hessian (measured). For J the MX product is
     # as fast and cheaper to build.
-    selection = sp.csr_matrix(sp.vstack(selections))
-    blocks = np.arange(n_pts * n_sc)[:, None]
     jac_blocks = []
     for z, pp in zip(z_all, point_par, strict=True):
         jac_blocks += ca.horzsplit(point.jacobian.map(n_pts)(z, pp), nz)
@@ -539,23 +537,31 @@ def transcribe_slew(
     )
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.numel())
     n_lin = g_lin.numel()
+    # Scenario s's Hessian is M h_s in the sparsity S_s, h_s its point Hessians' nonzeros. The scenarios' selections
+    # differ only by the offset of their states, above every shared index (c, T): that keeps the order of the
+    # nonzeros, so M is the same for all and S_s is S_0 shifted.
     hess_pattern = np.array(point.hessian.sparsity_out(0).get_triplet()).reshape(2, -1)
     if np.any(hess_pattern[0] > hess_pattern[1]):
         raise ValueError("the point Hessian must be its upper triangle")
+    blocks = np.arange(n_pts)[:, None]
     first_i, second_i = ((blocks * nz + hess_pattern[k]).ravel() for k in (0, 1))
+    selection = sp.csr_matrix(selections[0])
     t, a, b, v = _row_products(selection[first_i], selection[second_i])
-    off = first_i[t] != second_i[t]  # an entry above the diagonal stands for its mirror image too
-    rows_h, cols_h = np.concatenate([a, b[off]]), np.concatenate([b, a[off]])
-    vals_h, src_h = np.concatenate([v, v[off]]), np.concatenate([t, t[off]])
-    upper = rows_h <= cols_h
-    hess_sparsity, hess_map = _scatter(
-        rows_h[upper], cols_h[upper], vals_h[upper], src_h[upper], first_i.size, (n_w, n_w)
-    )
-    hess_nz = []
+    # An entry above the diagonal stands for its mirror image too: of its pair of terms at (a, b) and (b, a) the
+    # upper triangle keeps one, or both where a = b. A diagonal entry gives each pair itself: one is kept.
+    off = first_i[t] != second_i[t]
+    v[off & (a == b)] *= 2
+    keep = off | (a <= b)
+    rows_h, cols_h = np.minimum(a, b)[keep], np.maximum(a, b)[keep]
+    sparsity_0, hess_map = _scatter(rows_h, cols_h, v[keep], t[keep], first_i.size, (n_w, n_w))
+    pattern_0 = np.array(sparsity_0.get_triplet())
+    hess_dyn = ca.MX(n_w, n_w)
     for s, (z, pp) in enumerate(zip(z_all, point_par, strict=True)):
         lam_dyn = ca.reshape(lam_g[n_lin + s * n * n_pts : n_lin + (s + 1) * n * n_pts], n, n_pts)
-        hess_nz.append(point.hessian.map(n_pts)(z, pp, lam_dyn).nz[:])
-    hess_dyn = ca.MX(hess_sparsity, ca.mtimes(hess_map, ca.vertcat(*hess_nz)))
+        h_s = point.hessian.map(n_pts)(z, pp, lam_dyn).nz[:]
+        shifted = np.where(pattern_0 >= first, pattern_0 + s * per_scenario, pattern_0)
+        sparsity = sparsity_0 if s == 0 else ca.Sparsity.triplet(n_w, n_w, shifted[0].tolist(), shifted[1].tolist())
+        hess_dyn += ca.MX(sparsity, ca.mtimes(hess_map, h_s))
     if form.free_time:  # T makes the kinematics, the limits and the energies nonlinear
         lagrangian_rest = lam_f * f + ca.dot(lam_g[:n_lin], g_lin) + ca.dot(lam_g[n_eq:], ca.vertcat(g_rest, g_energy))
         hess_rest = ca.hessian(lagrangian_rest, w)[0]
