@@ -175,11 +175,15 @@ class SlewOptimizer:
         options = {**ipopt.as_dict(), **self.tr.derivatives}
         self.solver = ca.nlpsol("slew", "ipopt", self.tr.nlp, options)
         # The same NLP in an Ipopt that keeps given multipliers and pushes the start only 1e-9 off its bounds (the
-        # barrier parameter still starts from its default and adapts); it costs 10 ms more to build.
+        # barrier parameter still starts from its default and adapts); it costs 10 ms more to build. It skips
+        # MUMPS' maximum-weight matching (MC64) in the analysis: 0.19 of the full NLP's 0.21 s of symbolic
+        # factorisation, a third of a warm re-solve, for the same iterations. A cold solve keeps it: without it the
+        # slew + hoist NLP took 42 iterations instead of 15 (measured).
         warm = {
             "ipopt.warm_start_init_point": "yes",
             "ipopt.warm_start_bound_push": 1e-9,
             "ipopt.warm_start_mult_bound_push": 1e-9,
+            "ipopt.mumps_permuting_scaling": 0,
         }
         self.warm_solver = ca.nlpsol("slew_warm", "ipopt", self.tr.nlp, {**options, **warm})
         self.with_jerk_limit = with_jerk_limit
