@@ -217,7 +217,7 @@ show(figure("fig09_eta", {"optimised": runs["optimised"], "cycloidal": runs["cyc
 # re-simulated on the changed crane, gives the states, and its multipliers start Ipopt's (Ipopt's
 # warm_start_init_point). Measured on these cases, both starts, default `IpoptOptions`: the warm start took
 # 3 iterations instead of 14 for the heavier load, 8 instead of 13 or 14 for the other rope and the other
-# times, but 73 instead of 13 for the 6 m shorter rope, whose pendulum period changes most (from 7.5 s to
+# times, but 72 instead of 13 for the 6 m shorter rope, whose pendulum period changes most (from 7.5 s to
 # 5.8 s): the old optimum is then a poor start. So that case starts cold, from the cycloidal profile.
 
 
