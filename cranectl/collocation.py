@@ -495,9 +495,9 @@ def transcribe_slew(
     names = model.outputs.name_out()
     total = out[names.index("kinetic_energy")] + out[names.index("potential_energy")]
     energy = ca.Function("energy", [xs_e, us_e, ps_e], [total], ["x", "u", "p"], ["energy"])
-    energy_hessian = ca.Function(
-        "energy_hessian", [xs_e, us_e, ps_e], [ca.hessian(total, ca.vertcat(xs_e, us_e))[0]], ["x", "u", "p"], ["H"]
-    )
+    if not form.free_time:
+        hess_sx = ca.hessian(total, ca.vertcat(xs_e, us_e))[0]
+        energy_hessian = ca.Function("energy_hessian", [xs_e, us_e, ps_e], [hess_sx], ["x", "u", "p"], ["H"])
     residual_energy = []
     hess_energy = ca.MX(n_w, n_w)  # of the objective's energy term, at fixed T
     for s in range(n_sc):
