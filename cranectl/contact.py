@@ -35,6 +35,7 @@ __all__ = [
     "impact",
     "initial_mode",
     "mode_after",
+    "touchdown_values",
 ]
 
 EVENT_NAMES = ("touchdown", "lift", "grip", "moving")
@@ -106,6 +107,15 @@ def contact_functions(model: CraneModel) -> ContactFunctions:
         "slide_deceleration", args, [(mu * r_z - ca.dot(pull, along)) / m_l], names, ["deceleration"]
     ).expand()
     return ContactFunctions(ode=odes, events=events, deceleration=deceleration)
+
+
+def touchdown_values(states: np.ndarray, model: CraneModel, p: np.ndarray) -> np.ndarray:
+    """The touchdown event of `ContactFunctions.events`, z_L - z_g (m), at many states (k, 2n) at once in NumPy.
+
+    In the air it is the only watched event; mapped over 1,000 output samples, a CasADi call costs about 3 ms
+    whatever it computes, and the full event Function 5 ms (measured).
+    """
+    return states[:, model.coords.load.start + 2] - float(p[model.params.index("z_g")][0])
 
 
 def initial_mode(events: np.ndarray, tol: float = 1e-9) -> int:

@@ -33,6 +33,7 @@ from cranectl.contact import (
     contact_functions,
     impact,
     mode_after,
+    touchdown_values,
 )
 from cranectl.contact import initial_mode as _initial_mode
 from cranectl.drives import Drive, Hold
@@ -146,6 +147,7 @@ class _Stepper:
         opts: SimulationOptions,
     ) -> None:
         self.opts = opts
+        self.model = model
         self.n_x = model.n_states
         self.n_p = model.params.size
         self.contact = contact
@@ -257,8 +259,13 @@ class _Stepper:
             self.n_steps += n_samples * round(dt / self.opts.step)
         return out
 
-    def events(self, states: np.ndarray, inputs: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """Event values (k, 4) at k states (k, 2n) with their inputs (k, 6)."""
+    def events(self, states: np.ndarray, inputs: np.ndarray, p: np.ndarray, mode: int) -> np.ndarray:
+        """Event values (k, 4) at k states (k, 2n) with their inputs (k, 6); in the air only the one watched
+        there, the touchdown (the others NaN)."""
+        if mode == AIR:
+            values = np.full((states.shape[0], len(EVENT_NAMES)), np.nan)
+            values[:, EVENT_NAMES.index("touchdown")] = touchdown_values(states, self.model, p)
+            return values
         key = ("events", states.shape[0])
         if key not in self._cache:
             # one map per sample count, not one per chunk
@@ -470,7 +477,7 @@ def simulate(
             status = "diverged"
             message = f"the state became non-finite or unbounded near t = {t_grid[i] + dt:.3f} s"
             break
-        ev = stepper.events(block, u_grid[i + 1 : i + 1 + count], p)
+        ev = stepper.events(block, u_grid[i + 1 : i + 1 + count], p, mode)
         prev = np.vstack([np.array(contact.events(states[i], u_grid[i], p)).ravel(), ev[:-1]])
         hit = _first_crossing(prev, ev, mode)
         if hit is None:

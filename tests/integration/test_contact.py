@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cranectl.contact import EVENT_NAMES, contact_functions, touchdown_values
 from cranectl.crane import Crane, build_crane
 from cranectl.drives import Cycloidal, Drive, Hold, SampledDrive
 from cranectl.problem import Problem, with_values
@@ -92,3 +93,14 @@ def test_horizontal_pull_below_friction_holds_and_above_it_slides(low_crane: Cra
     assert np.linalg.norm(load[-1, :2] - load[holding][0, :2]) > 0.05  # and it moved
     sliding = result.modes == SLIDE
     assert np.all(np.abs(load[sliding][:, 2]) < 1e-12)
+
+
+def test_touchdown_in_numpy_is_the_event_functions_touchdown(low_crane: Crane) -> None:
+    """The simulator watches the touchdown in the air with `touchdown_values`; it must be the Function's value."""
+    model, static = low_crane.model, low_crane.static
+    rng = np.random.default_rng(3)
+    states = static.x + 0.3 * rng.standard_normal((50, static.x.size))
+    p = np.asarray(static.p, float)
+    events = contact_functions(model).events.map(50)(states.T, np.tile(static.u[:, None], (1, 50)), p)
+    expected = np.array(events)[EVENT_NAMES.index("touchdown")]
+    np.testing.assert_allclose(touchdown_values(states, model, p), expected, rtol=0, atol=1e-12)
