@@ -4,13 +4,14 @@ Usage: python benchmarks/optimize.py [--models full,reduced] [--modes vm,compile
                                     [--forms]
 
 For each NLP model (full: elastic jib; reduced: rigid jib) and each evaluation mode (vm: CasADi's VM;
-compiled: the per-point Jacobian and Hessian as C) it prints the NLP build time (for compiled, including gcc
-when the library is not cached yet; --cold-cache uses an empty cache directory), the median Ipopt time of
-N cold solves of the reference case, the iterations, the medians of N cold solves and of N warm re-solves for
-a 2000 kg load (warm: from the reference optimum's profile and multipliers; same NLP, no rebuild) and the
-residual sway of the optimum verified with the full model. --forms adds the other NLP forms on the full model
-in the VM (one solve each): time-optimal (20 mm bound), robust (rope +-10 %, three scenarios), slew with
-hoisting (120 intervals) and luffing alone.
+compiled: the per-point residual, Jacobian and Hessian as C) it prints the NLP build time (for compiled,
+including gcc when the library is not cached yet; --cold-cache uses an empty cache directory), the median
+Ipopt time of N cold solves of the reference case, the iterations, the medians of N cold solves and of N warm
+re-solves for a 2000 kg load (warm: from the reference optimum's profile and multipliers; same NLP, no
+rebuild), the residual sway of the optimum verified with the full model, and the build + Ipopt time of a
+second NLP of the same structure built in the same process (its compiled libraries from the disk cache).
+--forms adds the other NLP forms on the full model in the VM (one solve each): time-optimal (20 mm bound),
+robust (rope +-10 %, three scenarios), slew with hoisting (120 intervals) and luffing alone.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import tempfile
 import time
 
 from cranectl.crane import Crane, build_crane
-from cranectl.optimize import optimize_slew, problem_targets
+from cranectl.optimize import IpoptOptions, optimize_slew, problem_targets
 from cranectl.problem import Problem, default_problem_path, load_default_problem, load_problem, with_values
 from cranectl.robust import robust_scenarios
 
@@ -61,6 +62,16 @@ def main() -> None:
                 optimize_slew(heavier, model_choice=model, compiled=compiled, verify=False, guess=first.nlp).nlp
                 for _ in range(args.repeats)
             ]
+            # a second NLP of the same structure (another iteration limit) in this process: its compiled
+            # libraries come from the disk cache, so this is the cached build
+            rebuilt = optimize_slew(
+                problem,
+                model_choice=model,
+                crane=full,
+                compiled=compiled,
+                verify=False,
+                ipopt=IpoptOptions(max_iter=problem.optimization.max_iter + 1),
+            )
             cold, warm = colds[-1], warms[-1]
             cold_s = statistics.median(c.solve_s for c in colds)
             warm_s = statistics.median(w.solve_s for w in warms)
@@ -71,7 +82,8 @@ def main() -> None:
                 f"{first.build_s + ipopt_s:11.2f} {cold_s:14.2f} {cold.iterations:6d} "
                 f"{warm_s:7.2f} {warm.iterations:6d} {sway:17.4f}  {first.nlp.status}, warm "
                 f"{warm.status} (first call with verification: {wall_first:.1f} s; first warm call "
-                f"{warms[0].solve_s:.2f} s)"
+                f"{warms[0].solve_s:.2f} s; rebuilt from the cache: build {rebuilt.build_s:.2f} s + Ipopt "
+                f"{rebuilt.nlp.solve_s:.2f} s = {rebuilt.build_s + rebuilt.nlp.solve_s:.2f} s)"
             )
 
     if args.forms:
