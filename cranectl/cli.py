@@ -402,7 +402,9 @@ def _run_optimize(args: argparse.Namespace) -> int:
         raise _UserError("--robust-rope/--robust-mass make robust slewing profiles: use them with --drives slew")
     crane = _build_crane(problem)
     scenarios = robust_scenarios(problem, crane, **ranges) if ranges else ()
-    ipopt = IpoptOptions(max_iter=problem.optimization.max_iter, verbose=args.verbose)
+    ipopt = IpoptOptions(
+        max_iter=problem.optimization.max_iter, mu_strategy=problem.optimization.mu_strategy, verbose=args.verbose
+    )
     what = ("time-optimal " if args.objective == "time" else "") + " + ".join(targets)
     extra = f", {1 + len(scenarios)} scenarios sharing one profile" if scenarios else ""
     print(

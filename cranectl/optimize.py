@@ -641,7 +641,7 @@ def optimize_slew(
         raise ValueError("the scenarios of a robust profile must share the crane's structure (feet, modes)")
     spline = SplineSpec(opt.n_coefficients, opt.spline_degree)
     colloc = CollocationOptions(intervals=opt.intervals, degree=opt.collocation_degree)
-    ipopt = ipopt or IpoptOptions(max_iter=opt.max_iter)
+    ipopt = ipopt or IpoptOptions(max_iter=opt.max_iter, mu_strategy=opt.mu_strategy)
     form = NlpForm(drives=tuple(targets), free_time=objective == "time", scenarios=len(problems))
     with_jerk = any(t.max_jerk is not None for t in targets.values())
     solver, built_now = slew_optimizer(

@@ -275,6 +275,7 @@ def problem_to_dict(problem: Problem) -> dict[str, Any]:
             "model": p.optimization.model,
             "jerk_weight": p.optimization.jerk_weight,
             "max_iter": p.optimization.max_iter,
+            "mu_strategy": p.optimization.mu_strategy,
         },
         **motions,
     }

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from cranectl.ipopt import MU_STRATEGIES
 from cranectl.problem_schema import (
     MAX_OUTPUT_SAMPLES,
     MAX_RK4_SUBSTEPS,
@@ -678,6 +679,7 @@ def _optimization(t: _Table) -> OptimizationOptions:
         model=_string(t, "model", default=d.model, choices=OPTIMIZATION_MODELS),
         jerk_weight=_number(t, "jerk_weight", "J s^5/rad^2", default=d.jerk_weight, ge=0.0),
         max_iter=_integer(t, "max_iter", default=d.max_iter, ge=1),
+        mu_strategy=_string(t, "mu_strategy", default=d.mu_strategy, choices=MU_STRATEGIES),
     )
 
 

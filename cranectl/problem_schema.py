@@ -528,6 +528,9 @@ class OptimizationOptions:
         J s^5/rad^2 (the objective is an energy in J).
     max_iter : int
         Ipopt iteration limit.
+    mu_strategy : str
+        Ipopt's barrier-parameter update, ``"adaptive"`` (fewer iterations on the slewing NLP) or
+        ``"monotone"`` (the robust Fiacco-McCormick decrease, for NLPs on which the adaptive one wanders).
     """
 
     n_coefficients: int = 14
@@ -537,6 +540,7 @@ class OptimizationOptions:
     model: str = "full"
     jerk_weight: float = 1e-3
     max_iter: int = 200
+    mu_strategy: str = "adaptive"
 
 
 @dataclass(frozen=True)
@@ -654,6 +658,7 @@ SCHEMA: dict[str, tuple[str, ...]] = {
         "model",
         "jerk_weight",
         "max_iter",
+        "mu_strategy",
     ),
 }
 SECTION_KEYS: tuple[str, ...] = ("x_start", "x_end", "mass_per_length", "I_y", "I_z")

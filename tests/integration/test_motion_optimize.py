@@ -31,6 +31,18 @@ def _profile(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return data[:, 0], data[:, 1]
 
 
+def test_the_slew_and_luff_problem_converges_with_its_barrier_update(tmp_path: Path) -> None:
+    """The shipped slew + luff problem as the README runs it: Ipopt's adaptive barrier update ran out of 300
+    iterations on this NLP, the problem's monotone one converges."""
+    path = PROBLEMS / "dut0203_slew_luff.toml"
+    assert load_problem(path).optimization.mu_strategy == "monotone"
+    out = tmp_path / "run"
+    assert main(["optimize", str(path), "--drives", "slew,luff", "--out", str(out)]) == 0
+    record = json.loads((out / "metrics.json").read_text())
+    assert record["ipopt_status"] == "Solve_Succeeded" and record["iterations"] < 100
+    assert record["verified"]["residual_sway_m"] < 1e-3 * record["baselines"]["cycloidal"]["residual_sway_m"]
+
+
 @pytest.mark.parametrize(
     ("name", "drive", "column"),
     [("dut0203_luff", "luff", "delta_l"), ("dut0203_hoist", "hoist", "alpha_w")],

@@ -118,6 +118,10 @@ BAD_INPUT = {
         r"rope\.axial_stiffness",
     ),
     "non-physical: count beyond a C int": ([("max_iter = 200 ", "max_iter = 4294967296 ")], r"optimization\.max_iter"),
+    "unknown choice: barrier update": (
+        [("max_iter = 200 ", 'mu_strategy = "probing"\nmax_iter = 200 ')],
+        r"optimization\.mu_strategy",
+    ),
     "inconsistent geometry: sections short of the jib": (
         [("x_end = 16.0 ", "x_end = 15.0 ")],
         r"jib\.sections\[2\]\.x_end",
