@@ -172,7 +172,9 @@ class SlewOptimizer:
             model, spline, collocation, jerk_weight, with_jerk_limit, point, form
         )
         serial_casadi_blas()
-        options = {**ipopt.as_dict(), **self.tr.derivatives}
+        # no multipliers of P: nothing uses them, and through the compiled residual, whose P is declared not
+        # differentiable, they would lack the dynamics' part
+        options = {**ipopt.as_dict(), **self.tr.derivatives, "calc_lam_p": False}
         self.solver = ca.nlpsol("slew", "ipopt", self.tr.nlp, options)
         # The same NLP in an Ipopt that keeps given multipliers and pushes the start only 1e-9 off its bounds (the
         # barrier parameter still starts from its default and adapts); it costs 10 ms more to build. It skips
