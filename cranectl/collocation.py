@@ -33,6 +33,7 @@ import scipy.sparse as sp
 
 from cranectl.drives import BSplineDrive
 from cranectl.model import CraneModel
+from cranectl.sparse_maps import to_dm, triplet_matrix, upper_congruence
 
 __all__ = [
     "DRIVES",
@@ -121,46 +122,6 @@ class SplineSpec:
         """The drive phi_w(t) on [0, T] in physical time (s)."""
         knots = BSplineDrive.clamped_knots(0.0, duration, self.n_coefficients, self.degree)
         return BSplineDrive(knots=knots, coefficients=tuple(float(c) for c in coefficients), degree=self.degree)
-
-
-def _sparse(rows: list, cols: list, vals: list, n_rows: int, n_cols: int) -> sp.csc_matrix:
-    """The sparse matrix of the triplets, duplicates summed and zeros dropped."""
-    r, c, v = (np.concatenate(a) for a in (rows, cols, vals))
-    matrix = sp.coo_matrix((v, (r, c)), shape=(n_rows, n_cols)).tocsc()
-    matrix.sum_duplicates()
-    matrix.eliminate_zeros()
-    return matrix
-
-
-def _dm(matrix: sp.spmatrix) -> ca.DM:
-    """The same sparse matrix as a CasADi DM."""
-    csc = sp.csc_matrix(matrix)
-    csc.sort_indices()
-    sparsity = ca.Sparsity(csc.shape[0], csc.shape[1], csc.indptr.tolist(), csc.indices.tolist())
-    return ca.DM(sparsity, csc.data)
-
-
-def _scatter(
-    rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, sources: np.ndarray, n_source: int, shape: tuple[int, int]
-) -> tuple[ca.Sparsity, ca.DM]:
-    """A matrix linear in a vector x (n_source): the sum of the terms vals_t x[sources_t] at (rows_t, cols_t).
-
-    Returns its sparsity S and the matrix M whose product M @ x gives its nonzeros in S's (column-major) order.
-    """
-    keys, position = np.unique(cols.astype(np.int64) * shape[0] + rows, return_inverse=True)
-    sparsity = ca.Sparsity.triplet(shape[0], shape[1], (keys % shape[0]).tolist(), (keys // shape[0]).tolist())
-    return sparsity, _dm(sp.coo_matrix((vals, (position, sources)), shape=(keys.size, n_source)))
-
-
-def _row_products(first: sp.csr_matrix, second: sp.csr_matrix) -> tuple[np.ndarray, ...]:
-    """For each t, all products first[t, a] * second[t, b]: (t, a, b, value), vectorised over t."""
-    c1, c2 = np.diff(first.indptr), np.diff(second.indptr)
-    counts = c1 * c2
-    t = np.repeat(np.arange(counts.size), counts)
-    k = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    i1 = first.indptr[t] + k // c2[t]
-    i2 = second.indptr[t] + k % c2[t]
-    return t, first.indices[i1], second.indices[i2], first.data[i1] * second.data[i2]
 
 
 def collocation_weights(degree: int, scheme: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -460,16 +421,16 @@ def transcribe_slew(
                     at_j = (k * d + j) * n
                     put(rows_k, cols_k, vals_k, at_j, [(node_q(s, k, m), big_n * c_mat[m, j]) for m in range(d + 1)])
                     v_points.append(node_v(s, k, j + 1)[0][0])
-        selections.append(_sparse(rows_e, cols_e, vals_e, nz * n_pts, n_w))
+        selections.append(triplet_matrix(rows_e, cols_e, vals_e, nz * n_pts, n_w))
         if rows_l:
-            links.append(_sparse(rows_l, cols_l, vals_l, n_link * big_n, n_w))
+            links.append(triplet_matrix(rows_l, cols_l, vals_l, n_link * big_n, n_w))
         if rows_k:
-            slopes.append(_sparse(rows_k, cols_k, vals_k, n * n_pts, n_w))
-    g_lin = [ca.mtimes(_dm(sp.vstack(slopes)), w) / duration - w[np.concatenate(v_points)]] if slopes else []
-    g_lin = ca.vertcat(*g_lin, *[ca.mtimes(_dm(link), w) for link in links])
+            slopes.append(triplet_matrix(rows_k, cols_k, vals_k, n * n_pts, n_w))
+    g_lin = [ca.mtimes(to_dm(sp.vstack(slopes)), w) / duration - w[np.concatenate(v_points)]] if slopes else []
+    g_lin = ca.vertcat(*g_lin, *[ca.mtimes(to_dm(link), w) for link in links])
 
     # Nonlinear equations: the dynamics at every point of every scenario
-    selections_dm = [_dm(e) for e in selections]
+    selections_dm = [to_dm(e) for e in selections]
     z_all = [ca.reshape(ca.mtimes(e, w), nz, n_pts) for e in selections_dm]
     g_dyn = ca.vertcat(*[ca.vec(point.residual.map(n_pts)(z, pp)) for z, pp in zip(z_all, point_par, strict=True)])
 
@@ -541,19 +502,7 @@ def transcribe_slew(
     # differ only by the offset of their states, above every shared index (c, T): that keeps the order of the
     # nonzeros, so M is the same for all and S_s is S_0 shifted.
     hess_pattern = np.array(point.hessian.sparsity_out(0).get_triplet()).reshape(2, -1)
-    if np.any(hess_pattern[0] > hess_pattern[1]):
-        raise ValueError("the point Hessian must be its upper triangle")
-    blocks = np.arange(n_pts)[:, None]
-    first_i, second_i = ((blocks * nz + hess_pattern[k]).ravel() for k in (0, 1))
-    selection = sp.csr_matrix(selections[0])
-    t, a, b, v = _row_products(selection[first_i], selection[second_i])
-    # An entry above the diagonal stands for its mirror image too: of its pair of terms at (a, b) and (b, a) the
-    # upper triangle keeps one, or both where a = b. A diagonal entry gives each pair itself: one is kept.
-    off = first_i[t] != second_i[t]
-    v[off & (a == b)] *= 2
-    keep = off | (a <= b)
-    rows_h, cols_h = np.minimum(a, b)[keep], np.maximum(a, b)[keep]
-    sparsity_0, hess_map = _scatter(rows_h, cols_h, v[keep], t[keep], first_i.size, (n_w, n_w))
+    sparsity_0, hess_map = upper_congruence(selections[0], hess_pattern, n_pts, nz)
     pattern_0 = np.array(sparsity_0.get_triplet())
     hess_dyn = ca.MX(n_w, n_w)
     for s, (z, pp) in enumerate(zip(z_all, point_par, strict=True)):
