@@ -28,10 +28,10 @@ from cranectl.metrics import compute_metrics
 from cranectl.optimize import (
     OBJECTIVES,
     DriveTarget,
-    IpoptOptions,
     OptimizationError,
     OptimizationResult,
     optimize_slew,
+    problem_ipopt,
     problem_targets,
 )
 from cranectl.plotting import insensitivity_figure, plot_figures, save_png
@@ -402,9 +402,7 @@ def _run_optimize(args: argparse.Namespace) -> int:
         raise _UserError("--robust-rope/--robust-mass make robust slewing profiles: use them with --drives slew")
     crane = _build_crane(problem)
     scenarios = robust_scenarios(problem, crane, **ranges) if ranges else ()
-    ipopt = IpoptOptions(
-        max_iter=problem.optimization.max_iter, mu_strategy=problem.optimization.mu_strategy, verbose=args.verbose
-    )
+    ipopt = problem_ipopt(problem, verbose=args.verbose)
     what = ("time-optimal " if args.objective == "time" else "") + " + ".join(targets)
     extra = f", {1 + len(scenarios)} scenarios sharing one profile" if scenarios else ""
     print(

@@ -49,6 +49,7 @@ __all__ = [
     "OptimizationResult",
     "SlewOptimizer",
     "optimize_slew",
+    "problem_ipopt",
     "problem_targets",
     "slew_optimizer",
     "slew_target",
@@ -527,6 +528,12 @@ def slew_target(problem: Problem) -> DriveTarget:
 OBJECTIVES = ("energy", "time")
 
 
+def problem_ipopt(problem: Problem, verbose: bool = False) -> IpoptOptions:
+    """Ipopt's settings from a problem's [optimization] table (iteration limit, barrier update)."""
+    opt = problem.optimization
+    return IpoptOptions(max_iter=opt.max_iter, mu_strategy=opt.mu_strategy, verbose=verbose)
+
+
 def problem_targets(problem: Problem, drives: Sequence[str] = ("slew",)) -> dict[str, DriveTarget]:
     """The targets of the optimised drives of a problem's manoeuvre, each planned over [0, T].
 
@@ -643,7 +650,7 @@ def optimize_slew(
         raise ValueError("the scenarios of a robust profile must share the crane's structure (feet, modes)")
     spline = SplineSpec(opt.n_coefficients, opt.spline_degree)
     colloc = CollocationOptions(intervals=opt.intervals, degree=opt.collocation_degree)
-    ipopt = ipopt or IpoptOptions(max_iter=opt.max_iter, mu_strategy=opt.mu_strategy)
+    ipopt = ipopt or problem_ipopt(problem)
     form = NlpForm(drives=tuple(targets), free_time=objective == "time", scenarios=len(problems))
     with_jerk = any(t.max_jerk is not None for t in targets.values())
     solver, built_now = slew_optimizer(
