@@ -44,13 +44,15 @@ class FailedRun(Exception):
     """A simulation that did not reach its end."""
 
 
-def problem_argument(p: argparse.ArgumentParser) -> None:
+def problem_argument(p: argparse.ArgumentParser, default: Path | None = None) -> None:
+    """The optional PROBLEM argument; `default` is the file used without it (the reference problem when None)."""
+    name = (default or default_problem_path()).name
     p.add_argument(
         "problem",
         nargs="?",
         type=Path,
         metavar="PROBLEM",
-        help=f"problem file (TOML); default: {default_problem_path().name} of the package",
+        help=f"problem file (TOML); default: {name} of the package",
     )
 
 

@@ -38,7 +38,7 @@ def add_control(commands: Any) -> None:
         "and the figures; with --battery run every controller on every scenario of a folder and write "
         "DIR/battery.csv, DIR/battery.md and DIR/battery.png (cases already in DIR/cases/ are not run again).",
     )
-    problem_argument(p)
+    problem_argument(p, control_problem_path())
     p.add_argument("--scenario", type=Path, metavar="FILE", help="scenario file; default: the nominal one")
     p.add_argument("--controller", choices=CONTROLLERS, default="mpc", help="default: mpc")
     p.add_argument("--plant", choices=PLANTS, default="cranectl", help="default: cranectl (the full model)")

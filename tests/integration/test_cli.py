@@ -22,6 +22,7 @@ import pytest
 from cranectl.analysis.plotting import FIGURES
 from cranectl.cli import simulate as cli_simulate
 from cranectl.cli.app import main as cli_main
+from cranectl.cli.control import control_problem_path
 from cranectl.drives.profile_csv import write_profile_csv
 from cranectl.drives.profiles import Cycloidal
 from cranectl.io.results import TRAJECTORY_COLUMNS, read_trajectory_csv
@@ -322,3 +323,17 @@ def test_a_bug_exits_1_with_its_traceback(tmp_path: Path, monkeypatch: pytest.Mo
     last = result.stderr.strip().splitlines()[-1]
     assert last.startswith("cranectl: internal error: this is a bug in cranectl") and "report it" in last
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    ("command", "default"),
+    [("simulate", default_problem_path()), ("optimize", default_problem_path()), ("control", control_problem_path())],
+)
+def test_help_names_the_problem_each_command_loads_without_one(
+    capsys: pytest.CaptureFixture[str], command: str, default: Path
+) -> None:
+    # control's default is its own problem (luffing limits, a [control] table), not the reference problem
+    assert cli_main([command, "--help"]) == 0
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert f"default: {default.name} of the package" in help_text
+    assert default.is_file()
