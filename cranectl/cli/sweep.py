@@ -69,8 +69,10 @@ def _case_line(finished: int, total: int, result: CaseResult) -> str:
     values = " ".join(f"{key}={value:g}" for key, value in result.values)
     head = f"[{finished:{width}d}/{total}] case {result.number}: {values}:"
     if result.success:
+        # status: "ok", or "over bound: ..." for a time-optimal case whose verified sway exceeds its bound
         return (
-            f"{head} ok, sway {_fmt_mm(result.residual_sway_m)} (NLP {_fmt_mm(result.predicted_residual_sway_m)}), "
+            f"{head} {result.status}, sway {_fmt_mm(result.residual_sway_m)} "
+            f"(NLP {_fmt_mm(result.predicted_residual_sway_m)}), "
             f"{result.iterations} it, {result.wall_s:.1f} s"
         )
     return f"{head} FAILED {result.status}"
@@ -78,8 +80,10 @@ def _case_line(finished: int, total: int, result: CaseResult) -> str:
 
 def _summary(outcome: SweepOutcome) -> str:
     n, failed = len(outcome.results), len(outcome.failed)
+    over = sum(1 for r in outcome.results if r.success and r.status != "ok")
+    over_note = f"{over} solved but over the max_sway bound on the full model, " if over else ""
     return (
-        f"wrote {outcome.spec.output}: {n} cases, {n - failed} ok, {failed} failed; "
+        f"wrote {outcome.spec.output}: {n} cases, {n - failed - over} ok, {over_note}{failed} failed; "
         f"{len(outcome.computed)} computed, {len(outcome.reused)} reused from the journal ({outcome.wall_s:.1f} s)"
     )
 

@@ -80,7 +80,8 @@ class CaseResult:
     success : bool
         Ipopt converged, the limits hold on 1 ms and the full-model verification ran to t_end.
     status : str
-        ``"ok"``, or why not: ``"ipopt: <status>"``, ``"limits: ..."``, ``"verification: ..."``,
+        ``"ok"``; for a success, ``"over bound: ..."`` when the verified sway of a time-optimal case exceeds
+        ``max_sway``; else why not: ``"ipopt: <status>"``, ``"limits: ..."``, ``"verification: ..."``,
         ``"statics: ..."`` (no stable static state), ``"infeasible: ..."`` (impossible within the limits),
         ``"optimization: ..."``, ``"error: <type>: ..."`` (an unexpected exception).
     nlp_model : str or None

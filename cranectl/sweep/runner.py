@@ -152,7 +152,7 @@ def solve_case(case: SweepCase, problem: Problem, settings: CaseSettings) -> Cas
         case.number,
         case.values,
         True,
-        "ok",
+        bound_status(settings, metrics["residual_sway_m"]),
         objective_J=nlp.objective,
         predicted_residual_energy_J=nlp.residual_energy,
         predicted_residual_sway_m=nlp.predicted_sway_m,
@@ -160,6 +160,19 @@ def solve_case(case: SweepCase, problem: Problem, settings: CaseSettings) -> Cas
         spline=json.dumps(spline, allow_nan=False),
         wall_s=time.perf_counter() - t0,
         **common,
+    )
+
+
+def bound_status(settings: CaseSettings, verified_sway: float) -> str:
+    """``"ok"``, or ``"over bound: ..."`` when a time-optimal case's verified sway (m) exceeds its bound.
+
+    The NLP holds the bound on its own model; with ``model = "reduced"`` the full model's verification can exceed
+    it (measured: 0.148 m against 0.05 m), and such a row must not read as a plain success.
+    """
+    if settings.max_sway is None or verified_sway <= settings.max_sway:
+        return "ok"
+    return (
+        f"over bound: verified residual sway {1000 * verified_sway:.3g} mm > max_sway {1000 * settings.max_sway:.3g} mm"
     )
 
 

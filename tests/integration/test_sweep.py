@@ -28,8 +28,8 @@ from cranectl.cli import sweep as sweep_cli
 from cranectl.cli.app import main as cli_main
 from cranectl.optimization.optimizer import optimize_slew
 from cranectl.problem.files import default_problem_path, load_problem, with_values
-from cranectl.sweep.runner import run_sweep
-from cranectl.sweep.spec import SweepOutcome, journal_path, load_sweep
+from cranectl.sweep.runner import bound_status, run_sweep
+from cranectl.sweep.spec import CaseSettings, SweepOutcome, journal_path, load_sweep
 from cranectl.sweep.store import read_journal, read_table_csv, table_columns
 
 GRID: dict[str, list[float | int]] = {
@@ -374,6 +374,14 @@ def test_failed_cases_are_rows_and_the_exit_code_is_3(tmp_path: Path) -> None:
     assert rows[0]["residual_sway_m"] is None and math.isfinite(rows[1]["residual_sway_m"])
 
 
+@pytest.mark.parametrize(
+    ("max_sway", "sway", "ok"), [(None, 5.0, True), (0.05, 0.05, True), (0.05, 0.0500001, False), (0.02, 0.148, False)]
+)
+def test_a_row_over_its_sway_bound_says_so(max_sway: float | None, sway: float, ok: bool) -> None:
+    status = bound_status(CaseSettings("reduced", "energy" if max_sway is None else "time", max_sway), sway)
+    assert (status == "ok") == ok, status
+
+
 def test_a_time_objective_sweep_charts_the_shortest_slews(tmp_path: Path) -> None:
     # the chart of the shortest slews: each case's T is the optimum, above the bang-bang bound of the limits
     bound = 0.05  # m
@@ -393,8 +401,12 @@ def test_a_time_objective_sweep_charts_the_shortest_slews(tmp_path: Path) -> Non
         # 20.12 s and 19.85 s measured 2026-12-17
         assert t_min < problem.manoeuvre.duration < row["duration_s"] < 21.0, row["duration_s"]
         assert row["predicted_residual_sway_m"] <= bound * (1 + 1e-6)
-        # Not asserted: the verified sway of these rows is 0.148 and 0.147 m (measured), 3x the bound the rigid-jib
-        # NLP meets; the table has no column that says so (cranectl optimize prints "ABOVE the bound").
+        # the rigid-jib NLP meets the bound on its own model; verified on the full one these rows leave 0.148 and
+        # 0.147 m (measured), and the row says so instead of a plain "ok"
+        over = row["residual_sway_m"] > bound
+        assert row["status"].startswith("over bound") == over, (row["status"], row["residual_sway_m"])
+        if over:
+            assert f"{1000 * row['residual_sway_m']:.3g} mm > max_sway {1000 * bound:.3g} mm" in row["status"]
     # the expected T of a row: the same time-optimal NLP solved alone
     changes = {**BASE, "load.mass": rows[1]["load.mass"]}
     alone = optimize_slew(
