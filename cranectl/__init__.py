@@ -11,8 +11,9 @@ The curated API, in the way of ``import control as ct``::
     best = cc.optimize_slew(problem)                              # collocation + Ipopt, verified by simulation
 
 The stages live in subpackages, each importing only the ones below it:
-`problem` < `model` < `drives` < `simulation` < `analysis` < `optimization` < `io` < `verify` < `sweep` < `cli`.
-Figures (`cranectl.analysis.plotting`, matplotlib) and the Exudyn model (`cranectl.verify`) are imported on first use.
+`problem` < `model` < `drives` < `simulation` < `analysis` < `optimization` < `io` < `verify` < `sweep` < `control`
+< `cli`. Figures (`cranectl.analysis.plotting`, matplotlib), the Exudyn model (`cranectl.verify`) and the closed loop
+(`cranectl.control`: ``cc.run_loop(problem, cc.load_scenario(path))``) are imported on first use.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from cranectl.drives.drive_set import DriveSet
 from cranectl.drives.manoeuvre import manoeuvre_drives
 from cranectl.drives.profile_csv import read_profile_csv, write_profile_csv
 from cranectl.drives.profiles import BSplineDrive, Cycloidal, Drive, Hold, SampledDrive, Trapezoid
-from cranectl.drives.shaping import zv, zvd
+from cranectl.drives.shaping import ei, two_hump_ei, zv, zvd
 from cranectl.errors import CranectlError, ProblemError
 from cranectl.model.crane import Crane, build_crane
 from cranectl.problem.files import load_default_problem, load_problem, with_values
@@ -47,6 +48,10 @@ _LAZY = {
     "insensitivity_figure": "cranectl.analysis.plotting",
     "run_verification": "cranectl.verify",
     "write_verification": "cranectl.verify",
+    "run_loop": "cranectl.control.loop",
+    "LoopResult": "cranectl.control.loop",
+    "Scenario": "cranectl.control.scenario",
+    "load_scenario": "cranectl.control.scenario",
 }
 
 __all__ = [
@@ -68,12 +73,14 @@ __all__ = [
     "baseline_drives",
     "build_crane",
     "compute_metrics",
+    "ei",
     "load_default_problem",
     "load_problem",
     "manoeuvre_drives",
     "read_profile_csv",
     "rope_length",
     "simulate",
+    "two_hump_ei",
     "with_values",
     "write_profile_csv",
     "zv",
@@ -82,11 +89,18 @@ __all__ = [
 ]
 
 
+# the stages, reachable as ``cc.<stage>`` without an import of their own
+_STAGES = ("problem", "model", "drives", "simulation", "analysis", "optimization", "io", "verify", "sweep", "control")
+
+
 def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+    # the curated names and the stages (not this module's own imports such as `importlib` or `Any`)
+    return sorted({*__all__, *_STAGES})
 
 
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
         return getattr(importlib.import_module(_LAZY[name]), name)
+    if name in _STAGES:
+        return importlib.import_module(f"cranectl.{name}")
     raise AttributeError(f"module 'cranectl' has no attribute {name!r}")

@@ -20,3 +20,16 @@ def test_static_outputs_are_the_static_state(reference_crane: Crane) -> None:
     assert float(out["rope_free_length"]) == cc.rope_length(reference_crane)
     assert out["tip"].shape == (3,) and out["support_forces"].shape == (3, len(problem.supports.feet))
     np.testing.assert_allclose(out["support_forces"], reference_crane.static.support_forces, rtol=1e-9, atol=1e-6)
+
+
+def test_the_curated_api_resolves_every_name_it_lists() -> None:
+    # a name in __all__ that does not resolve (a renamed function, a lazy entry pointing at the wrong module)
+    # breaks `from cranectl import *` and the documentation's API page
+    for name in cc.__all__:
+        assert getattr(cc, name) is not None, name
+    listed = set(dir(cc))
+    assert set(cc.__all__) <= listed
+    assert not listed & {"importlib", "Any", "annotations"}
+    assert cc.control.__name__ == "cranectl.control"
+    assert cc.run_loop.__module__ == "cranectl.control.loop"
+    assert cc.two_hump_ei.__module__ == "cranectl.drives.shaping"
