@@ -98,8 +98,12 @@ class Controller:
         moved[model.index("l")] += 1e-4
         luff_radius = float(np.linalg.norm(np.array(model.tip(moved)).ravel() - tip) / 1e-4)
         self.nmpc = Nmpc(model, c.horizon, c.shooting_intervals, self.limits, radius, c.solver, luff_radius)
-        noise = {n: s.noise for n, s in sensors.specs.items()}
-        noise = {"phi": noise["slew"], "stroke": noise.get("stroke", 0.0), "dx": noise["rope"], "dy": noise["rope"]}
+        # the filter weighs the sensors by the noise levels the problem states (the design values), not by what a
+        # scenario makes of them: a noise-free scenario must not make it trust the rope-angle sensor to 0.1 mm,
+        # whose reading also carries the jib tip's structural vibration, which the pendulum model does not have
+        # (measured: a 0.85-0.92 Hz luffing ring of the tip, 94 mm peak to peak at load mass +30 %)
+        design = {n: getattr(c, f"{n}_noise") for n in ("slew", "stroke", "rope")}
+        noise = {"phi": design["slew"], "stroke": design["stroke"], "dx": design["rope"], "dy": design["rope"]}
         self.lag = math.ceil(sensors.max_latency() / self.dt - 1e-9)
         x0 = model.x0.copy()
         self.drive = [model.index(k) for k in ("phi", "phi_dot", "l", "l_dot")]

@@ -10,7 +10,7 @@ import pytest
 
 from cranectl.control.control_model import pendulum_model
 from cranectl.control.estimator import Ekf
-from cranectl.control.loop import run_loop
+from cranectl.control.loop import Controller, loop_sensors, run_loop
 from cranectl.control.output import open_loop_profile
 from cranectl.control.plant import Commands, Plant
 from cranectl.control.scenario import Scenario
@@ -104,6 +104,33 @@ def test_a_forced_solver_failure_is_counted_and_the_loop_goes_on(control_problem
     rate = result.record.command[:, 1]
     assert np.all(rate[(result.record.t > 2.0) & (result.record.t < 2.4)] > 0.01)
     assert m["limits_ok"]
+
+
+def test_the_filter_weighs_the_sensors_by_the_problems_noise_not_the_scenarios(
+    control_problem: Problem, control_crane: Crane
+) -> None:
+    # the scenario is the plant's truth, which the controller does not know: noise-free sensors must not make the
+    # filter trust the rope-angle reading to the 0.1 mm floor (it then chased the tip's structural vibration)
+    c = control_problem.control
+    model = pendulum_model(control_crane)
+    x_cmd = np.array([control_problem.initial.slewing_angle, 0.0, float(model.x0[model.index("l")]), 0.0])
+    for factor in (0.0, 1.0, 3.0):
+        sensors = loop_sensors(control_problem, Scenario(sensor_noise=factor), seed=0)
+        ekf = Controller(control_problem, control_crane, model, sensors, x_cmd).ekf
+        noise = dict(zip(model.measurement_names, ekf.noise, strict=True))
+        assert noise == {"phi": c.slew_noise, "stroke": c.stroke_noise, "dx": c.rope_noise, "dy": c.rope_noise}
+
+
+@pytest.mark.slow
+def test_a_heavier_load_does_not_make_the_loop_ring_at_the_luffing_mode(control_problem, control_crane) -> None:
+    # load +30 %, noise-free: with the filter trusting the rope-angle sensor to 0.1 mm the loop excited the jib's
+    # luffing mode (0.85 Hz) until the tip rang at 94 mm peak to peak (residual 51 mm); 0.09 mm measured now
+    scenario = Scenario(name="mass_plus30", load_mass_error=0.30)
+    result = run_loop(control_problem, scenario, crane=control_crane, t_end=70.0)
+    t, tip = result.record.t, result.record.outputs["tip"]
+    radius = np.linalg.norm(tip[t > 40.0, :2], axis=1)
+    assert np.ptp(radius) < 0.005
+    assert result.metrics["residual_sway_m"] < 0.01
 
 
 @pytest.mark.slow
