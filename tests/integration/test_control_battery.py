@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 
 import pytest
 
@@ -47,3 +49,27 @@ def test_battery_runs_its_cases_in_workers_and_resumes(tmp_path: Path) -> None:
     assert errors == [] and seen == ["rope_plus10"]
     assert rows[0]["failed_steps"] == -1
     assert rows[1]["final_angle_error_rad"] == worker["final_angle_error_rad"]
+
+
+@pytest.mark.slow
+def test_battery_on_a_dask_cluster_gives_the_local_rows(tmp_path: Path, optional: Callable[[str], ModuleType]) -> None:
+    # the same cases on a live (local) Dask scheduler's workers: the rows equal the in-process runs'
+    distributed = optional("distributed")  # a skip where it is missing; in CI (the dev extra has it) a failure
+    problem = load_problem(CONTROL_PROBLEM)
+    scenarios = [Scenario(name="nominal"), Scenario(name="rope_plus10", rope_length_error=0.10)]
+    cases = tmp_path / "cases"
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        rows, errors = run_battery(
+            problem, scenarios, ("mpc", "zv"), cases, KEYS, t_end=T_END, scheduler=cluster.scheduler_address
+        )
+    assert errors == []
+    assert [(r["scenario"], r["controller"]) for r in rows] == [
+        ("nominal", "mpc"),
+        ("nominal", "zv"),
+        ("rope_plus10", "mpc"),
+        ("rope_plus10", "zv"),
+    ]
+    direct = run_loop(problem, scenarios[1], t_end=T_END).metrics
+    for key in ("slew_end_s", "residual_sway_m", "final_angle_error_rad", "failed_steps", "limits_ok"):
+        assert rows[2][key] == direct[key]
+    assert all(case_path(cases, r["scenario"], r["controller"]).is_file() for r in rows)
