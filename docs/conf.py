@@ -176,11 +176,20 @@ def _separate_blocks(app, what: str, name: str, obj: object, options: dict, line
     lines[:] = out
 
 
+def _documented_at(obj: object, name: str) -> str:
+    """Where the API pages document a name: its stage when the stage exports it, else its own module (a stage
+    without ``__all__``, such as ``cranectl.control``, has a section per module)."""
+    stage = _home(obj)
+    if hasattr(importlib.import_module(stage), name):
+        return f"{stage}.{name}"
+    return f"{obj.__module__}.{name}"
+
+
 def _curated_api(app, docname: str, source: list[str]) -> None:
     """The curated names of ``cranectl.__all__`` as an autosummary table, each under the stage that documents it."""
     if docname != "api/cranectl":
         return
-    rows = [f"   {_home(getattr(cranectl, n))}.{n}" for n in cranectl.__all__ if _home(getattr(cranectl, n))]
+    rows = [f"   {_documented_at(getattr(cranectl, n), n)}" for n in cranectl.__all__ if _home(getattr(cranectl, n))]
     source[0] = source[0].replace("<!-- curated api -->", ".. autosummary::\n\n" + "\n".join(rows))
 
 
