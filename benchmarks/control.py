@@ -4,8 +4,11 @@ Prints medians and 99th percentiles; asserts nothing. On this project's 2-core m
 numbers. Usage:
 
     PYTHONPATH=. python benchmarks/control.py [--battery DIR] [--solvers rti-hpipm,ipopt,...] [--solves N]
+    PYTHONPATH=. python benchmarks/control.py --controller-model full [--control-period S] [--t-end S]
 
 --battery DIR reads the battery.csv that `cranectl control --battery --out DIR` wrote (it runs nothing itself).
+--controller-model full: the 120 s nominal run with the full elastic model as the controller's model (the deadline
+set to the control period) and where one step's time goes; the solver table is the pendulum model's only.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import os
 import time
 from pathlib import Path
 
@@ -20,24 +24,34 @@ import numpy as np
 
 from cranectl import build_crane, load_problem
 from cranectl.control.control_model import pendulum_model
-from cranectl.control.loop import run_loop
+from cranectl.control.estimator import Ekf
+from cranectl.control.loop import Controller, controller_model, loop_sensors, run_loop
 from cranectl.control.nmpc import Nmpc, NmpcLimits
 from cranectl.control.scenario import Scenario
-from cranectl.problem.options import CONTROL_SOLVERS
+from cranectl.problem import with_values
+from cranectl.problem.options import CONTROL_SOLVERS, CONTROLLER_MODELS
 
 PROBLEM = Path(__file__).resolve().parent.parent / "problems" / "dut0203_control.toml"
+
+
+def _load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def _ms(x: float | None) -> str:
     return "-" if x is None else f"{x * 1e3:.1f} ms"
 
 
-def step_times(problem, crane, log: list) -> None:
+def step_times(problem, crane, log: list, t_end: float | None = None) -> None:
     t0 = time.perf_counter()
-    result = run_loop(problem, Scenario(name="nominal"), crane=crane, solve_log=log)
+    result = run_loop(problem, Scenario(name="nominal"), crane=crane, solve_log=log, t_end=t_end)
     wall = time.perf_counter() - t0
     m, times = result.metrics, result.record.step_times
-    print("## 120 s nominal closed loop, default controller (pendulum model, rti-hpipm)")
+    c = problem.control
+    print(
+        f"## {result.record.t[-1]:.0f} s nominal closed loop, controller model {c.controller_model}, {c.solver}, "
+        f"control period {c.control_period:g} s, deadline {c.deadline:g} s; load average {_load()}"
+    )
     print(
         f"controller step (EKF + NMPC): p50 {_ms(np.percentile(times, 50))}, p99 {_ms(np.percentile(times, 99))}, "
         f"max {_ms(times.max())} over {times.size} steps; failed {m['failed_steps']}, late {m['deadline_misses']}"
@@ -129,18 +143,64 @@ def battery(folder: Path, problem) -> None:
         )
 
 
+def breakdown(problem, crane, log: list, n_solves: int) -> None:
+    """Where one controller step's time goes: the RTI's linearisation (the N intervals and their Jacobians), the
+    rest of the solve (QP, cost derivatives, bounds), the EKF's period (predict with its Jacobian, and the mean)."""
+    model = controller_model(problem, crane)
+    c = problem.control
+    x_cmd = np.array([crane.static.u[0], 0.0, crane.static.l0, 0.0])
+    ctrl = Controller(problem, crane, model, loop_sensors(problem, Scenario(name="nominal"), 0), x_cmd)
+    nmpc = ctrl.nmpc
+    label = f"ctl_interval_{model.name}_{nmpc.n_xo}_{round(nmpc.h * 1e6)}"
+    interval = model.interval_linearisation(nmpc.h, nmpc.moving, nmpc.constant, label).map(nmpc.n)
+    ekf = Ekf(model, c.control_period, {k: 1e-3 for k in model.measurement_names})
+    lin, solve, predict = [], [], []
+    for x0, target, t_start, u_before, arrival in log[:n_solves]:
+        t1 = time.perf_counter()
+        w, _ = nmpc.solve(x0, target, t_start, u_before, arrival)
+        solve.append(time.perf_counter() - t1)
+        if w is None:
+            continue
+        plan = nmpc.plan(w, t_start)
+        xs = np.zeros((nmpc.n_xo, nmpc.n))
+        xs[: len(nmpc.moving)] = plan.states[:-1, : len(nmpc.moving)].T
+        pc = np.repeat(x0[nmpc.constant][:, None], nmpc.n, axis=1)
+        t1 = time.perf_counter()
+        interval(xs, plan.controls.T, pc)
+        lin.append(time.perf_counter() - t1)
+        t1 = time.perf_counter()
+        ekf.step(u_before, {})
+        ekf.predicted([u_before])
+        predict.append(time.perf_counter() - t1)
+    print(f"\n## where the time goes ({len(solve)} solves of the run replayed; load average {_load()})")
+    for name, t in (("NMPC solve", solve), ("  of it the linearisation", lin), ("EKF period + mean", predict)):
+        t = np.array(t)
+        print(f"{name}: median {_ms(np.median(t))}, p99 {_ms(np.percentile(t, 99))}, max {_ms(t.max())}")
+    print(f"the model: {model.n_x} states; {nmpc.n} intervals of {nmpc.h:g} s; QP of {nmpc.n_w} variables")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--battery", type=Path)
     parser.add_argument("--solvers", default=",".join(CONTROL_SOLVERS))
     parser.add_argument("--solves", type=int, default=150)
+    parser.add_argument("--controller-model", choices=CONTROLLER_MODELS, default="pendulum")
+    parser.add_argument("--control-period", type=float, help="s; the deadline is set to it (full model only)")
+    parser.add_argument("--t-end", type=float, help="s; default [manoeuvre].t_end")
     args = parser.parse_args()
     problem = load_problem(PROBLEM)
     crane = build_crane(problem)
     log: list = []
-    step_times(problem, crane, log)
+    if args.controller_model == "full":
+        period = args.control_period or problem.control.control_period
+        problem = with_values(
+            problem, control__controller_model="full", control__control_period=period, control__deadline=period
+        )
+        step_times(problem, crane, log, args.t_end)
+        breakdown(problem, crane, log, args.solves)
+        return
+    step_times(problem, crane, log, args.t_end)
     solvers(problem, crane, log, [s for s in args.solvers.split(",") if s], args.solves)
-    print('\nfull elastic model as the controller\'s model: not implemented (controller_model = "full" is refused)')
     if args.battery is not None:
         battery(args.battery, problem)
 

@@ -26,16 +26,18 @@ The load mass does not enter: with the wind as an acceleration the pendulum's eq
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from cranectl.compile_cache import compile_functions
 from cranectl.model.crane import Crane
 from cranectl.model.kinematics import apply, rot_x, rot_y, rot_z, transl
 from cranectl.model.lagrange import equations_of_motion, particle
 
-__all__ = ["STATE_NAMES", "ControlModel", "pendulum_model"]
+__all__ = ["CONTROL_NAMES", "MEASUREMENT_NAMES", "STATE_NAMES", "ControlModel", "pendulum_model"]
 
 STATE_NAMES = ("phi", "phi_dot", "l", "l_dot", "dx", "dy", "dx_dot", "dy_dot", "a_wx", "a_wy", "rope")
 CONTROL_NAMES = ("phi_ddot", "l_ddot")
@@ -96,6 +98,44 @@ class ControlModel:
             k4 = self.ode(xk + h * k3, u)
             xk = xk + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         return ca.Function(name, [x, u], [xk], ["x", "u"], ["xf"])
+
+    def qp_options(self, qp: str, options: dict) -> dict:
+        """The QP solver's options for this model's QP (the NMPC's defaults unchanged)."""
+        return options
+
+    def expanded_discrete(self, span: float, name: str = "F") -> ca.Function:
+        """`discrete` as the NMPC's shooting intervals use it (SX)."""
+        return self.discrete(span, name).expand()
+
+    def interval_linearisation(
+        self, span: float, moving: Sequence[int], constant: Sequence[int], label: str
+    ) -> ca.Function:
+        """(x_o, u, pc) -> (x_o after span, its Jacobian in (x_o, u)), compiled through the compile cache.
+
+        x_o: the states `moving` and the previous controls (carried unchanged: the NMPC's jerk penalty), pc: the
+        states `constant` (parameters of the OCP). The interval's state and Jacobian as generated C.
+        """
+        step = self.expanded_discrete(span, "F_interval")
+        n_xo, n_u, n_c = len(moving) + self.n_u, self.n_u, len(constant)
+        x, u, pc = ca.SX.sym("x", n_xo), ca.SX.sym("u", n_u), ca.SX.sym("pc", n_c)
+        full = [None] * self.n_x
+        for j, i in enumerate(moving):
+            full[i] = x[j]
+        for j, i in enumerate(constant):
+            full[i] = pc[j]
+        xf = ca.vertcat(step(ca.vertcat(*full), u)[list(moving)], u)
+        interval = ca.Function("ctl_interval", [x, u, pc], [xf, ca.jacobian(xf, ca.vertcat(x, u))])
+        (interval,), _ = compile_functions(label, [interval])
+        return interval
+
+    def period_functions(self, span: float) -> tuple[ca.Function, ca.Function]:
+        """The EKF's (x, u) -> (x after span, d/dx) and (x, u) -> x after span (CasADi's AD, SX)."""
+        x, u = ca.SX.sym("x", self.n_x), ca.SX.sym("u", self.n_u)
+        step = self.discrete(span, "F_period")
+        xf = step(x, u)
+        predict = ca.Function("ekf_predict", [x, u], [xf, ca.jacobian(xf, x)]).expand()
+        mean = ca.Function("ekf_mean", [x, u], [xf]).expand()
+        return predict, mean
 
 
 def _luffing_angle(crane: Crane) -> tuple[ca.Function, float]:

@@ -79,11 +79,8 @@ class Ekf:
     ):
         self.model, self.period, self.lag = model, period, lag
         t = tuning or EkfTuning()
-        x, u = ca.SX.sym("x", model.n_x), ca.SX.sym("u", model.n_u)
-        step = model.discrete(period, "F_period")
-        xf = step(x, u)
-        self._predict = ca.Function("ekf_predict", [x, u], [xf, ca.jacobian(xf, x)]).expand()
-        self._mean = ca.Function("ekf_mean", [x, u], [xf]).expand()
+        self._predict, self._mean = model.period_functions(period)
+        x = ca.SX.sym("x", model.n_x)
         y = model.measure(x)
         self._measure = ca.Function("ekf_measure", [x], [y, ca.jacobian(y, x)])
         self.noise = np.array([max(noise[name], t.noise_floor) for name in model.measurement_names])

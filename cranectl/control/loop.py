@@ -26,6 +26,7 @@ import numpy as np
 
 from cranectl.control.control_model import ControlModel, pendulum_model
 from cranectl.control.estimator import Ekf
+from cranectl.control.full_model import full_model
 from cranectl.control.metrics import RunRecord, run_metrics
 from cranectl.control.nmpc import Nmpc, NmpcLimits, Plan
 from cranectl.control.plant import Commands, Plant
@@ -42,6 +43,7 @@ __all__ = [
     "brake_acceleration",
     "clip_acceleration",
     "clip_accelerations",
+    "controller_model",
     "drive_limits",
     "loop_metrics",
     "loop_sensors",
@@ -91,12 +93,14 @@ class Controller:
     def __init__(self, problem: Problem, crane: Crane, model: ControlModel, sensors: Sensors, x_cmd: np.ndarray):
         c = problem.control
         self.c, self.dt, self.limits = c, c.control_period, drive_limits(problem)
-        tip = np.array(model.tip(model.x0)).ravel()
+        # the cost's scales from the rigid geometry of the commands (the pendulum model's tip G(phi, l))
+        geometry = model if model.name == "pendulum" else pendulum_model(crane)
+        tip = np.array(geometry.tip(geometry.x0)).ravel()
         axis = np.array(crane.static.x[:2]) + np.array(problem.upper.origin[:2])
         radius = float(np.hypot(*(tip[:2] - axis)))
-        moved = model.x0.copy()
-        moved[model.index("l")] += 1e-4
-        luff_radius = float(np.linalg.norm(np.array(model.tip(moved)).ravel() - tip) / 1e-4)
+        moved = geometry.x0.copy()
+        moved[geometry.index("l")] += 1e-4
+        luff_radius = float(np.linalg.norm(np.array(geometry.tip(moved)).ravel() - tip) / 1e-4)
         self.nmpc = Nmpc(model, c.horizon, c.shooting_intervals, self.limits, radius, c.solver, luff_radius)
         # the filter weighs the sensors by the noise levels the problem states (the design values), not by what a
         # scenario makes of them: a noise-free scenario must not make it trust the rope-angle sensor to 0.1 mm,
@@ -228,10 +232,28 @@ def loop_metrics(record: RunRecord, problem: Problem, scenario: Scenario, contro
     )
 
 
+def controller_model(problem: Problem, crane: Crane) -> ControlModel:
+    """The controller's model that ``[control].controller_model`` names, of the controller's crane."""
+    name = problem.control.controller_model
+    if name == "pendulum":
+        return pendulum_model(crane)
+    if name == "full":
+        return full_model(crane)
+    raise ProblemError(str(problem.source), "control.controller_model", f'must be "pendulum" or "full", not "{name}"')
+
+
 def _check_controller_model(problem: Problem, model: ControlModel, controller: str) -> None:
-    """Refuse a controller model other than the pendulum and an NMPC horizon shorter than one sway period."""
-    if problem.control.controller_model != "pendulum":
-        raise ProblemError(str(problem.source), "control.controller_model", 'only "pendulum" is implemented')
+    """Refuse an NMPC horizon shorter than one sway period, and the full model with a solver other than the RTI.
+
+    The full model's implicit steps do not expand into SX, which sqpmethod, fatrop and Ipopt get their derivatives
+    from (in MX their exact Hessian through the steps costs seconds per solve).
+    """
+    if controller == "mpc" and model.name == "full" and not problem.control.solver.startswith("rti-"):
+        raise ProblemError(
+            str(problem.source),
+            "control.solver",
+            f'"{problem.control.solver}" is not available with controller_model = "full": use an rti-<qp> solver',
+        )
     period_s = 2 * math.pi * math.sqrt(model.x0[model.index("rope")] / problem.environment.gravity)
     if controller == "mpc" and problem.control.horizon < period_s:
         raise ProblemError(
@@ -334,7 +356,7 @@ def run_loop(
     t_end = problem.manoeuvre.t_end if t_end is None else t_end
     n_steps = max(1, round(t_end / dt))
     sensors = loop_sensors(problem, scenario, seed)
-    model = pendulum_model(crane)
+    model = controller_model(problem, crane)
     _check_controller_model(problem, model, controller)
     limits = drive_limits(problem)
     cmd = np.array([plant.crane.static.u[0], 0.0, plant.l0, 0.0])  # phi_w, phi_w', l, l'

@@ -34,7 +34,6 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from cranectl.compile_cache import compile_functions
 from cranectl.control.control_model import ControlModel
 
 __all__ = ["Nmpc", "NmpcLimits", "Plan", "min_time_to_rest"]
@@ -194,7 +193,7 @@ class Nmpc:
         # p = (phi_target, l_target, the model's constant states: wind acceleration, rope length)
         w, p = ca.MX.sym("w", self.n_w), ca.MX.sym("p", self.n_fixed + n_c)
         xs, us = self._slices()
-        step = m.discrete(self.h, "F_interval").expand()
+        step = m.expanded_discrete(self.h, "F_interval")
         omega2 = 9.81 / m.x0[m.index("rope")]
         names = [m.state_names[i] for i in self.moving]
         i_phi, i_v, i_l, i_lv = (names.index(k) for k in ("phi", "phi_dot", "l", "l_dot"))
@@ -268,16 +267,9 @@ class Nmpc:
         interval's state and Jacobian as generated C (cached by `cranectl.compile_cache`), mapped over the N
         intervals, and a constant scatter into the QP's sparse matrix, cost well under a millisecond.
         """
-        m, n_xo, n_u, n_c = self.model, self.n_xo, self.model.n_u, len(self.constant)
-        x, u, pc = ca.SX.sym("x", n_xo), ca.SX.sym("u", n_u), ca.SX.sym("pc", n_c)
-        full = [None] * m.n_x
-        for j, i in enumerate(self.moving):
-            full[i] = x[j]
-        for j, i in enumerate(self.constant):
-            full[i] = pc[j]
-        xf = ca.vertcat(self._step(ca.vertcat(*full), u)[self.moving], u)
-        interval = ca.Function("ctl_interval", [x, u, pc], [xf, ca.jacobian(xf, ca.vertcat(x, u))])
-        (interval,), _ = compile_functions(f"ctl_interval_{m.name}_{n_xo}_{round(self.h * 1e6)}", [interval])
+        m, n_xo, n_u = self.model, self.n_xo, self.model.n_u
+        label = f"ctl_interval_{m.name}_{n_xo}_{round(self.h * 1e6)}"
+        interval = m.interval_linearisation(self.h, self.moving, self.constant, label)
         self._interval = interval.map(self.n)
         # the scatter of the N dense blocks (n_xo x (n_xo + n_u)) and the -I blocks into the gap Jacobian
         blocks = ca.SX.sym("J", n_xo, self.n * (n_xo + n_u))
@@ -304,7 +296,7 @@ class Nmpc:
             self._hess = ca.DM(self._hess_f(np.zeros(self.n_w), np.ones(self.n_fixed + len(self.constant))))
             opts: dict = {"error_on_fail": False}
             qp = name.split("-", 1)[1]
-            opts.update(QP_OPTIONS.get(qp, {}))
+            opts.update(self.model.qp_options(qp, QP_OPTIONS.get(qp, {})))
             self._qp = ca.conic("rti_qp", qp, {"h": self._hess.sparsity(), "a": self._jac_sparsity}, opts)
             return
         # the NLP expanded to SX: CasADi's MX derivatives of the RK4 intervals cost seconds per solve (measured)

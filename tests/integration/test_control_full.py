@@ -1,0 +1,117 @@
+"""The full elastic model as the controller's model: its discretisation against the plant's CVODES, its
+Jacobians against finite differences, the closed loop with it, and the input it refuses."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cranectl.control.full_model import FullControlModel, full_model
+from cranectl.control.loop import run_loop
+from cranectl.control.plant import Commands, Plant
+from cranectl.control.scenario import Scenario
+from cranectl.model.crane import Crane, build_crane
+from cranectl.problem.files import load_problem, with_values
+from cranectl.problem.schema import Problem, ProblemError
+
+CONTROL_PROBLEM = Path(__file__).resolve().parents[2] / "problems" / "dut0203_control.toml"
+
+
+@pytest.fixture(scope="module")
+def control_problem() -> Problem:
+    return load_problem(CONTROL_PROBLEM)
+
+
+@pytest.fixture(scope="module")
+def control_crane(control_problem: Problem) -> Crane:
+    return build_crane(control_problem)
+
+
+@pytest.fixture(scope="module")
+def model(control_crane: Crane) -> FullControlModel:
+    return full_model(control_crane)
+
+
+def _excited(problem: Problem, crane: Crane, seconds: float) -> tuple[Plant, np.ndarray]:
+    """A plant after `seconds` of accelerating slew and luff (load swinging, jib and chassis vibrating)."""
+    plant = Plant(problem, Scenario(name="nominal"), crane)
+    cmd = np.array([crane.static.u[0], 0.0, plant.l0, 0.0])
+    for _ in range(round(seconds / problem.control.control_period)):
+        c = Commands(cmd[0], cmd[1], 0.07, cmd[2], cmd[3], 0.03)
+        plant.step(c)
+        cmd = np.array(c.advanced(problem.control.control_period))
+    return plant, cmd
+
+
+def test_static_state_is_at_rest(model: FullControlModel) -> None:
+    assert np.max(np.abs(np.array(model.ode(model.x0, np.zeros(2))))) < 1e-8
+    drift = np.array(model.discrete(0.4)(model.x0, np.zeros(2))).ravel() - model.x0
+    assert np.max(np.abs(drift)) < 1e-10
+
+
+def test_discretised_period_matches_the_plants_cvodes(
+    control_problem: Problem, control_crane: Crane, model: FullControlModel
+) -> None:
+    # one control period under a reversed acceleration (a jerk that excites the elastic modes), from a swinging,
+    # slewing, luffing state: the model's Radau IIA steps against the plant's CVODES (rtol 1e-8), an independent
+    # integration of the same equations
+    dt = control_problem.control.control_period
+    plant, cmd = _excited(control_problem, control_crane, 3.0)
+    u = np.array([-0.1, 0.05])
+    x_start = np.array(model.from_crane(plant.state, cmd)).ravel()
+    c = Commands(cmd[0], cmd[1], u[0], cmd[2], cmd[3], u[1])
+    plant.step(c)
+    reference = np.array(model.from_crane(plant.state, np.array(c.advanced(dt)))).ravel()
+    predicted = np.array(model.discrete(dt)(x_start, u)).ravel()
+    err = {name: abs(predicted[model.index(name)] - reference[model.index(name)]) for name in model.state_names}
+    moved = {name: abs(reference[model.index(name)] - x_start[model.index(name)]) for name in model.state_names}
+    # the commands are integrated exactly
+    for name in ("phi", "phi_dot", "l", "l_dot"):
+        assert err[name] < 1e-12
+    # what the controller uses: the slewing and luffing angles, the load's offset from the tip and the load's height
+    assert err["crane_phi"] < 1e-5 < moved["crane_phi"]  # rad (moved 0.02 rad)
+    assert err["crane_psi"] < 1e-5  # rad
+    for name in ("dx", "dy"):
+        assert err[name] < 2e-4  # m
+    assert err["crane_z_L"] < 1e-5  # m
+    # the rates carry the unresolved vibration of the tip (the L-stable steps damp the 5-28 Hz modes)
+    for name in ("dx_dot", "dy_dot"):
+        assert err[name] < 0.02 * max(moved[name], 0.1)
+
+
+def test_step_jacobians_match_finite_differences(model: FullControlModel) -> None:
+    # the implicit function theorem's sensitivities against central differences of the converged steps
+    x = model.x0.copy()
+    for name, value in (("phi_dot", 0.1), ("crane_phi_dot", 0.1), ("dx", 0.3), ("l_dot", 0.02)):
+        x[model.index(name)] = value
+    u = np.array([0.05, 0.02])
+    chain, step = model.chain(0.4, True), model.discrete(0.4)
+    _, jac_x, jac_u = (np.array(a) for a in chain(x, u))
+    for jac, n, shift in ((jac_x, model.n_x, lambda e: (x + e, u)), (jac_u, model.n_u, lambda e: (x, u + e))):
+        fd = np.zeros_like(jac)
+        for i in range(n):
+            e = np.zeros(n)
+            e[i] = 1e-6
+            fd[:, i] = (np.array(step(*shift(e))).ravel() - np.array(step(*shift(-e))).ravel()) / 2e-6
+        assert np.max(np.abs(fd - jac)) < 1e-4 * max(1.0, np.max(np.abs(jac)))
+
+
+def test_full_model_refuses_a_solver_other_than_the_rti(control_problem: Problem, control_crane: Crane) -> None:
+    problem = with_values(control_problem, control__controller_model="full", control__solver="ipopt")
+    with pytest.raises(ProblemError) as err:
+        run_loop(problem, Scenario(name="nominal"), crane=control_crane, t_end=0.2)
+    assert err.value.key == "control.solver"
+    assert err.value.source == str(CONTROL_PROBLEM)
+
+
+@pytest.mark.slow
+def test_closed_loop_with_the_full_model_reaches_the_target(control_problem: Problem, control_crane: Crane) -> None:
+    problem = with_values(control_problem, control__controller_model="full", control__deadline=0.1)
+    result = run_loop(problem, Scenario(name="nominal"), crane=control_crane, t_end=30.0)
+    m = result.metrics
+    assert m["limits_ok"]
+    assert m["slew_end_s"] is not None and m["slew_end_s"] < 20.0
+    assert m["final_angle_error_rad"] < 1e-3
+    assert m["residual_sway_m"] < 0.05
