@@ -18,6 +18,7 @@ import csv
 import math
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -145,7 +146,9 @@ def battery(folder: Path, problem) -> None:
 
 def breakdown(problem, crane, log: list, n_solves: int) -> None:
     """Where one controller step's time goes: the RTI's linearisation (the N intervals and their Jacobians), the
-    rest of the solve (QP, cost derivatives, bounds), the EKF's period (predict with its Jacobian, and the mean)."""
+    rest of the solve (QP, cost derivatives, bounds), the EKF's period (predict with its Jacobian, and the mean).
+
+    The run's solves replayed in order (each warm-started from the previous one, as in the run)."""
     model = controller_model(problem, crane)
     c = problem.control
     x_cmd = np.array([crane.static.u[0], 0.0, crane.static.l0, 0.0])
@@ -154,28 +157,32 @@ def breakdown(problem, crane, log: list, n_solves: int) -> None:
     label = f"ctl_interval_{model.name}_{nmpc.n_xo}_{round(nmpc.h * 1e6)}"
     interval = model.interval_linearisation(nmpc.h, nmpc.moving, nmpc.constant, label).map(nmpc.n)
     ekf = Ekf(model, c.control_period, {k: 1e-3 for k in model.measurement_names})
-    lin, solve, predict = [], [], []
+    # wall and CPU time of this thread (the CPU time is what a quiet core would take, less the cache misses)
+    times: dict[str, list[tuple[float, float]]] = {"NMPC solve": [], "  of it the linearisation": [], "EKF": []}
+
+    def timed(name: str, fn: Callable, *args: object) -> object:
+        w0, c0 = time.perf_counter(), time.thread_time()
+        out = fn(*args)
+        times[name].append((time.perf_counter() - w0, time.thread_time() - c0))
+        return out
+
     for x0, target, t_start, u_before, arrival in log[:n_solves]:
-        t1 = time.perf_counter()
-        w, _ = nmpc.solve(x0, target, t_start, u_before, arrival)
-        solve.append(time.perf_counter() - t1)
+        w, _ = timed("NMPC solve", nmpc.solve, x0, target, t_start, u_before, arrival)
         if w is None:
             continue
         plan = nmpc.plan(w, t_start)
         xs = np.zeros((nmpc.n_xo, nmpc.n))
         xs[: len(nmpc.moving)] = plan.states[:-1, : len(nmpc.moving)].T
         pc = np.repeat(x0[nmpc.constant][:, None], nmpc.n, axis=1)
-        t1 = time.perf_counter()
-        interval(xs, plan.controls.T, pc)
-        lin.append(time.perf_counter() - t1)
-        t1 = time.perf_counter()
-        ekf.step(u_before, {})
-        ekf.predicted([u_before])
-        predict.append(time.perf_counter() - t1)
-    print(f"\n## where the time goes ({len(solve)} solves of the run replayed; load average {_load()})")
-    for name, t in (("NMPC solve", solve), ("  of it the linearisation", lin), ("EKF period + mean", predict)):
-        t = np.array(t)
-        print(f"{name}: median {_ms(np.median(t))}, p99 {_ms(np.percentile(t, 99))}, max {_ms(t.max())}")
+        timed("  of it the linearisation", interval, xs, plan.controls.T, pc)
+        timed("EKF", lambda u: (ekf.step(u, {}), ekf.predicted([u])), u_before)
+    print(f"\n## where the time goes ({len(log[:n_solves])} solves of the run replayed; load average {_load()})")
+    for name, pairs in times.items():
+        wall, cpu = (np.array(t) for t in zip(*pairs, strict=True))
+        print(
+            f"{name}: wall median {_ms(np.median(wall))}, p99 {_ms(np.percentile(wall, 99))}, max {_ms(wall.max())}; "
+            f"CPU median {_ms(np.median(cpu))}, p99 {_ms(np.percentile(cpu, 99))}"
+        )
     print(f"the model: {model.n_x} states; {nmpc.n} intervals of {nmpc.h:g} s; QP of {nmpc.n_w} variables")
 
 

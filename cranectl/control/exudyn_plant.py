@@ -25,11 +25,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from cranectl.control.control_model import pendulum_model
 from cranectl.control.loop import (
     Controller,
     LoopResult,
+    check_controller_model,
     clip_accelerations,
+    controller_model,
     drive_limits,
     loop_metrics,
     loop_sensors,
@@ -105,7 +106,8 @@ class _ExudynStepper:
         self.problem, self.scenario, self.t_end = problem, scenario, t_end
         self.dt = problem.control.control_period
         self.sensors = loop_sensors(problem, scenario, seed, ("slew", "rope"))
-        self.model = pendulum_model(crane)
+        self.model = controller_model(problem, crane)
+        check_controller_model(problem, self.model, "mpc")
         self.phi0, self.l0 = float(plant_crane.static.u[0]), float(plant_crane.static.l0)
         self.cmd = np.array([self.phi0, 0.0, self.l0, 0.0])
         self.ctrl = Controller(problem, crane, self.model, self.sensors, self.cmd)

@@ -41,6 +41,7 @@ __all__ = [
     "Controller",
     "LoopResult",
     "brake_acceleration",
+    "check_controller_model",
     "clip_acceleration",
     "clip_accelerations",
     "controller_model",
@@ -242,7 +243,7 @@ def controller_model(problem: Problem, crane: Crane) -> ControlModel:
     raise ProblemError(str(problem.source), "control.controller_model", f'must be "pendulum" or "full", not "{name}"')
 
 
-def _check_controller_model(problem: Problem, model: ControlModel, controller: str) -> None:
+def check_controller_model(problem: Problem, model: ControlModel, controller: str) -> None:
     """Refuse an NMPC horizon shorter than one sway period, and the full model with a solver other than the RTI.
 
     The full model's implicit steps do not expand into SX, which sqpmethod, fatrop and Ipopt get their derivatives
@@ -357,7 +358,7 @@ def run_loop(
     n_steps = max(1, round(t_end / dt))
     sensors = loop_sensors(problem, scenario, seed)
     model = controller_model(problem, crane)
-    _check_controller_model(problem, model, controller)
+    check_controller_model(problem, model, controller)
     limits = drive_limits(problem)
     cmd = np.array([plant.crane.static.u[0], 0.0, plant.l0, 0.0])  # phi_w, phi_w', l, l'
     l_target = plant.l0 + sum(s.stroke for s in problem.luffing)

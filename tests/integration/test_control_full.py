@@ -76,9 +76,15 @@ def test_discretised_period_matches_the_plants_cvodes(
     for name in ("dx", "dy"):
         assert err[name] < 2e-4  # m
     assert err["crane_z_L"] < 1e-5  # m
-    # the rates carry the unresolved vibration of the tip (the L-stable steps damp the 5-28 Hz modes)
+    # the load's inertial velocity (the pendulum's motion) to 1e-4 m/s, of a change over the period of 0.1 m/s...
+    z_pred, z_ref, z_start = (np.array(model.to_z(x)[0]).ravel() for x in (predicted, reference, x_start))
     for name in ("dx_dot", "dy_dot"):
-        assert err[name] < 0.02 * max(moved[name], 0.1)
+        i = model.index(name)  # in z the load's inertial velocity
+        assert abs(z_pred[i] - z_ref[i]) < 1e-4
+        assert abs(z_ref[i] - z_start[i]) > 0.05
+        # ...its rate relative to the tip less well: the tip's rate carries the jib's lateral vibration (5 Hz and
+        # up), which the L-stable steps of 0.1 s damp rather than resolve (measured 7.5e-3 m/s; 5e-4 at 0.05 s)
+        assert err[name] < 0.01
 
 
 def test_step_jacobians_match_finite_differences(model: FullControlModel) -> None:
