@@ -211,8 +211,8 @@ class ControlOptions:
         Multiple-shooting intervals on the horizon (each holds one piecewise-constant commanded acceleration).
     controller_model : str
         ``"pendulum"`` (rigid crane, load as a spherical pendulum hanging from the tip) or ``"full"`` (the elastic
-        model of the problem; not implemented yet) inside the estimator and the NMPC; the plant is always the full
-        model.
+        model of the problem, `cranectl.control.full_model`; rti solvers only) inside the estimator and the NMPC;
+        the plant is always the full model.
     solver : str
         NLP solver of the NMPC, one of `CONTROL_SOLVERS`.
     deadline : float

@@ -3,6 +3,8 @@ Jacobians against finite differences, the closed loop with it, and the input it 
 
 from __future__ import annotations
 
+import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -114,10 +116,16 @@ def test_full_model_refuses_a_solver_other_than_the_rti(control_problem: Problem
 
 @pytest.mark.slow
 def test_closed_loop_with_the_full_model_reaches_the_target(control_problem: Problem, control_crane: Crane) -> None:
-    problem = with_values(control_problem, control__controller_model="full", control__deadline=0.1)
+    # the documented configuration (a 0.25 s period), its deadline lifted: a loaded machine must not make the test
+    # fail (late steps are the benchmark's figures, benchmarks/control.py --controller-model full)
+    problem = with_values(
+        control_problem, control__controller_model="full", control__control_period=0.25, control__deadline=0.25
+    )
+    problem = replace(problem, control=replace(problem.control, deadline=math.inf))
     result = run_loop(problem, Scenario(name="nominal"), crane=control_crane, t_end=30.0)
     m = result.metrics
     assert m["limits_ok"]
+    assert m["failed_steps"] == 0
     assert m["slew_end_s"] is not None and m["slew_end_s"] < 20.0
     assert m["final_angle_error_rad"] < 1e-3
     assert m["residual_sway_m"] < 0.05
