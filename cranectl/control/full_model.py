@@ -50,8 +50,9 @@ COMMAND_NAMES = ("phi", "phi_dot", "l", "l_dot")
 # the 2-stage Radau IIA collocation: nodes c and coefficients a (the end state is the last stage's)
 RADAU_C = (1.0 / 3.0, 1.0)
 RADAU_A = ((5.0 / 12.0, -1.0 / 12.0), (3.0 / 4.0, 1.0 / 4.0))
-# longest implicit step, s; Newton iterations per step (see docs/control.md for the figures that chose them)
-MAX_STEP = 0.1
+# longest implicit step, s (two per 0.4 s shooting interval; 0.1 s steps cost twice as much for the same closed
+# loop: nominal 6.7 against 6.5 mm, rope +10 % 13.4 against 11.3 mm, docs/control.md); Newton iterations per step
+MAX_STEP = 0.2
 NEWTON_ITERATIONS = 3
 # HPIPM's mode on this QP: "speed" (the pendulum's) failed with a minimum step on 26 of 26 cold starts of the
 # nominal run (the loop's geometry scales; it passed with others: marginal); "balance" solved them in 14 iterations
