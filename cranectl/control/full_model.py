@@ -23,10 +23,11 @@ Discretisation: the model is stiff (linearised at the static state: a real eigen
 28 Hz; classic RK4 would need steps under 3.6 ms to stay stable), and the controller needs the slow motion (the
 load's swing at 0.13 Hz, the drives) rather than the fast modes. The steps are the 2-stage Radau IIA collocation
 (order 3, L-stable: the unresolved fast modes are damped out, not amplified), whose stage equations a fixed
-number of Newton iterations solve from the previous state; on the second-order form the unknowns are the two
-stages' velocities only (32 for the reference crane). The Newton matrix is the exact Jacobian of the stage
-equations, from the ODE's Jacobian by CasADi's AD, and the step's sensitivities are the implicit function
-theorem's at the last iterate (one more solve with that matrix), so no second derivative of the ODE is formed.
+number of Newton iterations solve from the step's initial velocities; on the second-order form the unknowns are the
+two stages' velocities only (32 for the reference crane). The Newton matrix is the stage equations' exact Jacobian
+(from the ODE's Jacobian by CasADi's AD) at the previous step's solution (the first step's at its guess), and the
+step's sensitivities are the implicit function theorem's at the last iterate (the Jacobian there, one more
+solve), so no second derivative of the ODE is formed.
 Compiled through `cranectl.compile_cache`: the discretised interval with its Jacobian for the NMPC, the period
 with its state Jacobian for the EKF.
 """
@@ -50,12 +51,14 @@ COMMAND_NAMES = ("phi", "phi_dot", "l", "l_dot")
 # the 2-stage Radau IIA collocation: nodes c and coefficients a (the end state is the last stage's)
 RADAU_C = (1.0 / 3.0, 1.0)
 RADAU_A = ((5.0 / 12.0, -1.0 / 12.0), (3.0 / 4.0, 1.0 / 4.0))
-# longest implicit step, s (two per 0.4 s shooting interval; 0.1 s steps cost twice as much for the same closed
-# loop: nominal 6.7 against 6.5 mm, rope +10 % 13.4 against 11.3 mm, docs/control.md); Newton iterations per step
+# longest implicit step, s (two per 0.4 s shooting interval: 0.1 s steps cost twice as much for the same closed
+# loop in the three scenarios measured, docs/control.md); Newton iterations per step (3: within 4e-8 m/s of the
+# converged step at 0.1 s)
 MAX_STEP = 0.2
 NEWTON_ITERATIONS = 3
 # HPIPM's mode on this QP: "speed" (the pendulum's) failed with a minimum step on 26 of 26 cold starts of the
-# nominal run (the loop's geometry scales; it passed with others: marginal); "balance" solved them in 14 iterations
+# nominal run (with other cost scales it passed: marginal); "speed_abs" solved every QP of the run in 6 iterations
+# (median; 11 at most), "balance" in 8 (14)
 HPIPM_MODE = "speed_abs"
 
 
@@ -72,6 +75,10 @@ class FullControlModel(ControlModel):
     ----------
     from_crane : ca.Function
         (crane state (w, w'), commands (phi, phi', l, l')) -> x, no wind, the static rope length.
+    radau : the Radau IIA step (MX of the SX stage Functions)
+    to_z, to_x : ca.Function
+        x -> (z, dz/dx) and z -> (x, dx/dz): z is x with the load's inertial position and velocity in place of its
+        offset from the tip (the steps' coordinates).
     """
 
     from_crane: ca.Function = field(repr=False, default=None)
