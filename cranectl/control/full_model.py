@@ -52,10 +52,10 @@ COMMAND_NAMES = ("phi", "phi_dot", "l", "l_dot")
 RADAU_C = (1.0 / 3.0, 1.0)
 RADAU_A = ((5.0 / 12.0, -1.0 / 12.0), (3.0 / 4.0, 1.0 / 4.0))
 # longest implicit step, s (two per 0.4 s shooting interval: 0.1 s steps cost twice as much for the same closed
-# loop in the three scenarios measured, docs/control.md); Newton iterations per step (3: within 4e-8 m/s of the
-# converged step at 0.1 s)
+# loop in the three scenarios measured, docs/control.md); Newton iterations per step (at 0.2 s, 4 leave the state
+# within 4e-6 of the converged step and its Jacobian within 3e-6 of its largest entry; 3 left 1.2e-4 and 3e-4)
 MAX_STEP = 0.2
-NEWTON_ITERATIONS = 3
+NEWTON_ITERATIONS = 4
 # HPIPM's mode on this QP: "speed" (the pendulum's) failed with a minimum step on 26 of 26 cold starts of the
 # nominal run (with other cost scales it passed: marginal); "speed_abs" solved every QP of the run in 6 iterations
 # (median; 11 at most), "balance" in 8 (14)
