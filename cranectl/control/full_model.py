@@ -233,6 +233,14 @@ class _Symbols:
         return qc, qdc
 
 
+def _span(names: Sequence[str], part: Sequence[str]) -> slice:
+    """The slice of `names` that holds `part`, in its order (the state's layout keeps each part together)."""
+    start = names.index(part[0])
+    if tuple(names[start : start + len(part)]) != tuple(part):
+        raise ValueError(f"the state does not hold {part[0]}.. together")
+    return slice(start, start + len(part))
+
+
 def _coordinate_maps(s: _Symbols) -> tuple[ca.Function, ca.Function]:
     """x -> z and z -> x with their Jacobians: z is x with the load's inertial x_L, y_L (and rates) for dx, dy."""
     n, x = s.n, s.x
@@ -267,7 +275,15 @@ class _Radau:
     def __init__(self, s: _Symbols):
         self.n = s.n
         self.stage, self.stage_jac = _stage_functions(s)
-        self.n_theta = 4 + 2 + 1 + s.u.numel()
+        # where z (laid out as the state) holds the commands, the crane's q and q', the wind and the rope, by name
+        names = s.state_names
+        self.parts = {
+            "cmd": _span(names, COMMAND_NAMES),
+            "q": _span(names, s.names),
+            "qd": _span(names, [f"{c}_dot" for c in s.names]),
+            "a_w": _span(names, ("a_wx", "a_wy")),
+            "rope": _span(names, ("rope",)),
+        }
 
     def _stages(self, q0: ca.MX, v: list[ca.MX], h: ca.MX) -> list[ca.MX]:
         return [q0 + h * (RADAU_A[i][0] * v[0] + RADAU_A[i][1] * v[1]) for i in range(2)]
@@ -301,7 +317,7 @@ class _Radau:
         m: the Newton matrix to iterate with (the previous step's), None: formed at the starting guess.
         """
         n = self.n
-        cmd, q0, qd0, a_w, rope = z[:4], z[4 : 4 + n], z[4 + n : 4 + 2 * n], z[4 + 2 * n : 6 + 2 * n], z[-1]
+        cmd, q0, qd0, a_w, rope = (z[self.parts[k]] for k in ("cmd", "q", "qd", "a_w", "rope"))
         theta = ca.vertcat(cmd, a_w, rope, u)
         v = [qd0, qd0]
         if m is None:
@@ -318,7 +334,8 @@ class _Radau:
             cmd[2] + cmd[3] * h + 0.5 * u[1] * h**2,
             cmd[3] + u[1] * h,
         )
-        z1 = ca.vertcat(cmd1, q1, v[1], a_w, rope)
+        ends = {"cmd": cmd1, "q": q1, "qd": v[1], "a_w": a_w, "rope": rope}
+        z1 = ca.vertcat(*(ends[k] for k in sorted(ends, key=lambda k: self.parts[k].start)))
         m1, dr, _ = self.jacobians(q0, v, theta, h)
         if not jacobian:
             return z1, m1, None, None
@@ -337,15 +354,20 @@ class _Radau:
         c_cmd[2, 3] = h
         c_u = ca.MX.zeros(4, 2)
         c_u[0, 0], c_u[1, 0], c_u[2, 1], c_u[3, 1] = 0.5 * h**2, h, 0.5 * h**2, h
-        rows = ca.vertcat(
-            ca.horzcat(ca.MX(4, 2 * n), c_cmd, ca.MX(4, 3), c_u),
-            dq1,
-            dv2,
-            ca.horzcat(ca.MX(3, 2 * n + 4), ca.MX.eye(3), ca.MX(3, 2)),
-        )
-        # reorder the columns to (cmd, q0, qd0, a_w, rope) = z, then u
+        blocks = {
+            "cmd": ca.horzcat(ca.MX(4, 2 * n), c_cmd, ca.MX(4, 3), c_u),
+            "q": dq1,
+            "qd": dv2,
+            "a_w": ca.horzcat(ca.MX(2, 2 * n + 4), ca.MX.eye(2), ca.MX(2, 1 + 2)),
+            "rope": ca.horzcat(ca.MX(1, 2 * n + 6), ca.MX.eye(1), ca.MX(1, 2)),
+        }
+        rows = ca.vertcat(*(blocks[k] for k in sorted(blocks, key=lambda k: self.parts[k].start)))
+        # the columns in the order of z (each part where `parts` puts it), then u
         nz = 4 + 2 * n + 3
-        dz = ca.horzcat(rows[:, 2 * n : 2 * n + 4], rows[:, : 2 * n], rows[:, 2 * n + 4 : nz])
+        cols = {"q": slice(0, n), "qd": slice(n, 2 * n), "cmd": slice(2 * n, 2 * n + 4)}
+        cols.update({"a_w": slice(2 * n + 4, 2 * n + 6), "rope": slice(2 * n + 6, nz)})
+        order = sorted(cols, key=lambda k: self.parts[k].start)
+        dz = ca.horzcat(*(rows[:, cols[k]] for k in order))
         return dz, rows[:, nz:]
 
 
