@@ -137,7 +137,8 @@ def test_a_heavier_load_does_not_make_the_loop_ring_at_the_luffing_mode(control_
 def test_closed_loop_beats_the_open_loop_optimum_under_a_longer_rope(control_problem, control_crane) -> None:
     scenario = Scenario(name="rope_plus10", rope_length_error=0.10)
     optimum = open_loop_profile(control_problem, control_crane, "optimal")
-    t_end = 40.0
+    # the residual window starts 5 s after the slew's end: 36.7 s measured under this rope error
+    t_end = 60.0
     closed = run_loop(control_problem, scenario, crane=control_crane, t_end=t_end).metrics
     opened = run_loop(control_problem, scenario, "optimal", crane=control_crane, profile=optimum, t_end=t_end).metrics
     assert closed["residual_sway_m"] is not None and opened["residual_sway_m"] is not None
