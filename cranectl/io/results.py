@@ -7,7 +7,6 @@ same for a directory of files.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
@@ -19,6 +18,7 @@ import numpy as np
 
 from cranectl.analysis.support_loads import FOOT_FORCE_UNIT, foot_force_names, vertical_forces
 from cranectl.atomic import atomic_write_text
+from cranectl.io.number_text import format_table
 from cranectl.simulation.result import SimulationResult
 
 __all__ = [
@@ -112,11 +112,13 @@ def trajectory_table(result: SimulationResult) -> tuple[list[str], np.ndarray]:
 
 
 def write_trajectory_csv(path: str | os.PathLike[str], result: SimulationResult) -> None:
-    """Write `trajectory_table(result)` as CSV: a header line of column names, values as %.10g."""
+    """Write `trajectory_table(result)` as CSV: a header line of column names, values as %.10g.
+
+    The text is that of ``np.savetxt(fmt="%.10g", delimiter=",")``, formatted by `format_table` in a fraction
+    of its time.
+    """
     names, table = trajectory_table(result)
-    buffer = io.StringIO()
-    np.savetxt(buffer, table, fmt="%.10g", delimiter=",", header=",".join(names), comments="")
-    atomic_write_text(path, buffer.getvalue())
+    atomic_write_text(path, ",".join(names) + "\n" + format_table(table))
 
 
 def read_trajectory_csv(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
