@@ -18,12 +18,14 @@ from cranectl.analysis.support_loads import lift_off_warnings, support_loads
 from cranectl.atomic import atomic_output_dir
 from cranectl.cli.animate import ANIMATION_FILE, add_animate_flag, animate_runs
 from cranectl.cli.common import BAR_WIDTH, START_TOL, FailedRun, UserError, build_crane_checked, problem_argument
+from cranectl.cli.figure_process import FigureProcess
 from cranectl.drives.drive_set import DriveSet
 from cranectl.drives.limits import check_limits
 from cranectl.drives.manoeuvre import manoeuvre_drives
 from cranectl.drives.profile_csv import read_profile_csv
 from cranectl.io.results import write_json, write_trajectory_csv
 from cranectl.model.contact import MODE_NAMES
+from cranectl.model.crane import Crane
 from cranectl.problem.files import default_problem_path, load_problem
 from cranectl.problem.schema import Problem
 from cranectl.simulation.result import SimulationResult
@@ -234,49 +236,75 @@ def _summary(
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
-    problem = load_problem(args.problem if args.problem is not None else default_problem_path())
-    options = simulation_options(problem, args.method)
-    drives, profile = simulation_drives(problem, args.profile)
-    for message in limit_warnings(problem, drives, str(args.profile or f"{problem.source}: manoeuvre")):
-        warn(message)
-    t_end = problem.manoeuvre.t_end if args.t_end is None else args.t_end
-    if not (math.isfinite(t_end) and t_end >= drives.end):
-        raise UserError(
-            f"--t-end must be at least the end of the slewing motion T = {drives.end:g} s "
-            f"(the residual motion is measured after it), got {t_end:g}"
-        )
-    options.check_duration(t_end, "--t-end" if args.t_end is not None else "manoeuvre.t_end")
-    out = args.out if args.out is not None else Path("out") / problem.name
+    # the figures' process starts first: it imports matplotlib on another CPU while this one simulates
+    with FigureProcess(lambda: plot_figures, enabled=args.figures) as figures:
+        problem = load_problem(args.problem if args.problem is not None else default_problem_path())
+        options = simulation_options(problem, args.method)
+        drives, profile = simulation_drives(problem, args.profile)
+        for message in limit_warnings(problem, drives, str(args.profile or f"{problem.source}: manoeuvre")):
+            warn(message)
+        t_end = problem.manoeuvre.t_end if args.t_end is None else args.t_end
+        if not (math.isfinite(t_end) and t_end >= drives.end):
+            raise UserError(
+                f"--t-end must be at least the end of the slewing motion T = {drives.end:g} s "
+                f"(the residual motion is measured after it), got {t_end:g}"
+            )
+        options.check_duration(t_end, "--t-end" if args.t_end is not None else "manoeuvre.t_end")
+        out = args.out if args.out is not None else Path("out") / problem.name
 
-    t_build = time.perf_counter()
-    crane = build_crane_checked(problem)
-    crane_build_s = time.perf_counter() - t_build
-    progress = None if args.quiet else progress_bar(t_end, sys.stderr)
-    result = simulate(crane.model, crane.static, drives, t_end, options, progress=progress)
-    if progress is not None and not result.success:
-        sys.stderr.write("\n")
-    if not result.success:
-        raise FailedRun(f"simulation failed ({result.status}): {result.message}; no files written to {out}")
+        t_build = time.perf_counter()
+        crane = build_crane_checked(problem)
+        crane_build_s = time.perf_counter() - t_build
+        progress = None if args.quiet else progress_bar(t_end, sys.stderr)
+        result = simulate(crane.model, crane.static, drives, t_end, options, progress=progress)
+        if progress is not None and not result.success:
+            sys.stderr.write("\n")
+        if not result.success:
+            raise FailedRun(f"simulation failed ({result.status}): {result.message}; no files written to {out}")
 
-    metrics = compute_metrics(result).to_dict()
+        label = Path(profile).stem if args.profile else profile
+        with atomic_output_dir(out) as tmp:
+            figures.draw({label: result}, tmp)  # drawn while the other files are computed and written
+            metrics = compute_metrics(result).to_dict()
+            feet = support_loads(result, crane.static.support_forces[2])
+            for message in lift_off_warnings(feet):
+                warn(message)
+            loads = {foot.name: foot.to_dict() for foot in feet}
+            write_trajectory_csv(tmp / "trajectory.csv", result)
+            run = {"problem": problem, "profile": profile, "t_end": t_end, "crane_build_s": crane_build_s}
+            write_json(tmp / "metrics.json", _record(run, crane, result, options, metrics, loads))
+            figures.wait()
+            frames = animate_runs(tmp / ANIMATION_FILE, {label: result}, crane) if args.animate else 0
+    print(_summary(problem, profile, result, metrics, loads, out, args.figures))
+    if args.animate:
+        print(f"wrote {out / ANIMATION_FILE}: {frames} frames")
+    return 0
+
+
+def _record(
+    run: Mapping[str, Any],
+    crane: Crane,
+    result: SimulationResult,
+    options: SimulationOptions,
+    metrics: dict,
+    loads: Mapping[str, dict],
+) -> dict[str, Any]:
+    """The contents of metrics.json; `run`: the problem, profile name, t_end and the crane's build time."""
     static = crane.static
-    feet = support_loads(result, static.support_forces[2])
-    for message in lift_off_warnings(feet):
-        warn(message)
-    loads = {foot.name: foot.to_dict() for foot in feet}
-    record = {
+    problem = run["problem"]
+    return {
         **metrics,
         "support_loads": loads,
         "problem": problem.name,
         "problem_file": problem.source,
-        "profile": profile,
+        "profile": run["profile"],
         "method": result.method,
-        "t_end": t_end,
+        "t_end": run["t_end"],
         "success": result.success,
         "status": result.status,
         "wall_s": result.wall_s,
         "build_s": result.build_s,
-        "crane_build_s": crane_build_s,
+        "crane_build_s": run["crane_build_s"],
         "n_steps": result.n_steps,
         "n_samples": int(result.t.size),
         "options": {
@@ -288,14 +316,3 @@ def _run_simulate(args: argparse.Namespace) -> int:
         "events": [{"t": e.t, "before": MODE_NAMES[e.before], "after": MODE_NAMES[e.after]} for e in result.events],
         "static": _static_summary(result, static.l0, static.l_u0, static.cylinder_force),
     }
-    with atomic_output_dir(out) as tmp:
-        write_trajectory_csv(tmp / "trajectory.csv", result)
-        write_json(tmp / "metrics.json", record)
-        label = Path(profile).stem if args.profile else profile
-        if args.figures:
-            plot_figures({label: result}, tmp)
-        frames = animate_runs(tmp / ANIMATION_FILE, {label: result}, crane) if args.animate else 0
-    print(_summary(problem, profile, result, metrics, loads, out, args.figures))
-    if args.animate:
-        print(f"wrote {out / ANIMATION_FILE}: {frames} frames")
-    return 0

@@ -1,0 +1,129 @@
+"""The figures of a command drawn by a process started before the run, which imports matplotlib meanwhile.
+
+A command that writes figures spends a third of a second importing matplotlib and loading its fonts and mathtext
+parser, and the run before (model, integration) keeps one CPU busy. A process forked at the start of the
+command does that import on another CPU during the run; when the results are there, they are sent to it and it
+draws the figures (`cranectl.cli.simulate.plot_figures`, itself on two forked processes) while the command writes
+its other files. The command itself never imports matplotlib. Where the platform cannot fork, the figures are
+drawn in the command's own process, as before.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing
+import traceback
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+from cranectl.simulation.result import SimulationResult
+
+__all__ = ["FigureProcess"]
+
+PlotFunction = Callable[[Mapping[str, SimulationResult], Path], list[Path]]
+
+
+def _plain(result: SimulationResult) -> dict[str, object]:
+    """A result's fields in picklable form (its outputs and meta are read-only mapping proxies)."""
+    fields = {f.name: getattr(result, f.name) for f in dataclasses.fields(result)}
+    return {**fields, "outputs": dict(result.outputs), "meta": dict(result.meta)}
+
+
+def _warm_up() -> None:
+    from cranectl.analysis.plotting import warm_up
+
+    warm_up()
+
+
+def _serve(conn: Any, plot: Callable[[], PlotFunction]) -> None:
+    """The drawing process: import and warm up, draw once asked, send back the paths or the exception."""
+    try:
+        _warm_up()
+        request = conn.recv()
+    except (EOFError, KeyboardInterrupt):  # the command ended (or was interrupted) before asking
+        return
+    plain, out_dir = request
+    results = {label: SimulationResult(**fields) for label, fields in plain.items()}
+    try:
+        reply: tuple[str, object] = ("ok", plot()(results, out_dir))
+    except BaseException as exc:  # every failure goes back to the command, which reports it
+        exc.add_note(f"(in the figure process)\n{traceback.format_exc()}")
+        reply = ("error", exc)
+    try:
+        conn.send(reply)
+    except Exception:  # an exception that cannot be pickled: its text instead
+        conn.send(("error", RuntimeError(f"{type(reply[1]).__name__}: {reply[1]}")))
+
+
+class FigureProcess:
+    """Figures drawn by a forked process that is started (and imports matplotlib) before the run.
+
+    Use as a context manager: ``start`` on entry, `draw` once the results are there, `wait` for the files;
+    leaving the block ends the process if it is still running (an error in the command, an interrupt).
+
+    Parameters
+    ----------
+    plot : returns the function that draws the figures, ``plot_figures(results, out_dir) -> paths``; called in
+        the drawing process when asked to draw (or in this one without fork), so that it is looked up then
+    enabled : False: no process, `draw` and `wait` do nothing (a command run with ``--no-figures``)
+    """
+
+    def __init__(self, plot: Callable[[], PlotFunction], enabled: bool = True) -> None:
+        self._plot = plot
+        self._enabled = enabled
+        self._forked = enabled and "fork" in multiprocessing.get_all_start_methods()
+        self._process: Any = None
+        self._conn: Any = None
+        self._paths: list[Path] = []
+        self._asked = False
+        self._done = False  # the drawing process has replied (and ends by itself)
+
+    def __enter__(self) -> FigureProcess:
+        if self._forked:
+            context = multiprocessing.get_context("fork")
+            self._conn, child = context.Pipe()
+            # not a daemon: it forks the processes that draw (`plot_figures`)
+            self._process = context.Process(target=_serve, args=(child, self._plot))
+            self._process.start()
+            child.close()
+        return self
+
+    def draw(self, results: Mapping[str, SimulationResult], out_dir: Path) -> None:
+        """Start drawing the figures of `results` into `out_dir` (without fork: draw them now)."""
+        if not self._enabled:
+            return
+        self._asked = True
+        if self._forked:
+            self._conn.send(({label: _plain(r) for label, r in results.items()}, Path(out_dir)))
+        else:
+            self._paths = self._plot()(results, Path(out_dir))
+
+    def wait(self) -> list[Path]:
+        """The files drawn, once they are written; re-raises the drawing process's exception."""
+        if not (self._forked and self._asked):
+            return self._paths
+        try:
+            status, value = self._conn.recv()
+        except EOFError:
+            self._done = True
+            self._process.join(5.0)
+            code = self._process.exitcode
+            raise RuntimeError(f"the figure process ended without drawing the figures (exit code {code})") from None
+        self._asked, self._done = False, True
+        if status == "error":
+            raise value  # type: ignore[misc]
+        self._paths = list(value)  # type: ignore[call-overload]
+        return self._paths
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        if self._process is None:
+            return
+        self._conn.close()
+        if not self._done:
+            # the command failed, or left before its figures were done: stop the process instead of waiting
+            self._process.terminate()
+        self._process.join()
