@@ -6,9 +6,11 @@ untimed run first fills it). The figures print the median, the fastest and the s
 with and without figures (``--no-figures``), and the share of the imports from ``python -X importtime``.
 The machine's load average is printed too: on a shared machine, compare medians of runs taken together only.
 
-Usage: ``python benchmarks/cli.py [--repeats N] [--t-end S] [--python EXE] [--source DIR] [--only-figures]``;
-``--source DIR`` times the package found in DIR (put first on PYTHONPATH) instead of the installed one, e.g.
-another checkout; ``--only-figures`` skips the case without figures (for a version without ``--no-figures``).
+Usage: ``python benchmarks/cli.py [--repeats N] [--t-end S] [--python EXE] [--source DIR] [--only-figures]
+[--no-bytecode-cache]``; ``--source DIR`` times the package found in DIR (put first on PYTHONPATH) instead of the
+installed one, e.g. another checkout; ``--only-figures`` skips the case without figures (for a version without
+``--no-figures``). The runs cache their bytecode in the temporary directory, as an installed package has it,
+even where ``PYTHONDONTWRITEBYTECODE`` is set; ``--no-bytecode-cache`` keeps the environment's setting.
 """
 
 from __future__ import annotations
@@ -25,10 +27,15 @@ import time
 from pathlib import Path
 
 
-def _env(source: str | None) -> dict[str, str]:
+def _env(source: str | None, pycache: Path | None) -> dict[str, str]:
     env = dict(os.environ)
     if source:
         env["PYTHONPATH"] = os.pathsep.join(p for p in (source, env.get("PYTHONPATH")) if p)
+    if pycache is not None:
+        # bytecode cached as for an installed package (pip compiles it at install time), in a directory of its own:
+        # with PYTHONDONTWRITEBYTECODE set, every run would compile cranectl's sources again (0.1-0.15 s)
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = str(pycache)
     return env
 
 
@@ -73,11 +80,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--only-figures", action="store_true", help="time the run with figures only (a version without --no-figures)"
     )
+    parser.add_argument(
+        "--no-bytecode-cache",
+        action="store_true",
+        help="keep the environment's PYTHONDONTWRITEBYTECODE (default: cache the bytecode, as an install does)",
+    )
     args = parser.parse_args(argv)
-    env = _env(args.source)
     with tempfile.TemporaryDirectory() as tmp:
         cwd = Path(tmp)
-        print(f"python {args.python}; cranectl from {args.source or 'the installed package'}")
+        env = _env(args.source, None if args.no_bytecode_cache else cwd / "pycache")
+        bytecode = "as the environment says" if args.no_bytecode_cache else "cached (filled by the untimed run)"
+        print(f"python {args.python}; cranectl from {args.source or 'the installed package'}; bytecode {bytecode}")
         print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} CPUs")
         warm = _command(args.python, cwd / "warm", args.t_end, True)
         _time_runs(warm, env, cwd, 1)  # fills the compiled-model cache and the page cache

@@ -15,6 +15,8 @@ and the magnitudes outside that range. Zeros are "0" and "-0", as %g writes them
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 __all__ = ["PRECISION", "format_table"]
@@ -102,7 +104,7 @@ def _digits(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def _pattern_keys(flat: np.ndarray, mantissa: np.ndarray, exponent: np.ndarray, python: np.ndarray) -> np.ndarray:
     """The pattern number of each value (see `_N_REGULAR`)."""
     high, low = np.divmod(mantissa, 10**_HALF)
-    trailing = _TRAILING_ZEROS
+    trailing = _half_records()[1]
     last = np.where(low != 0, PRECISION - 1 - trailing[low], _HALF - 1 - trailing[high])
     negative = np.signbit(flat).astype(np.int64)
     key = ((exponent - _E_MIN) * PRECISION + last) * 2 + negative
@@ -114,8 +116,9 @@ def _bodies(mantissa: np.ndarray, key: np.ndarray) -> np.ndarray:
     """(N, 16) bytes: the characters of each number by its pattern, 0 where there are none."""
     high, low = np.divmod(mantissa, 10**_HALF)
     records = np.empty((mantissa.size, 2), dtype=np.uint64)
-    records[:, 0] = _HALF_RECORDS[high]
-    records[:, 1] = _HALF_RECORDS[low]
+    half_records = _half_records()[0]
+    records[:, 0] = half_records[high]
+    records[:, 1] = half_records[low]
     # numbers of one pattern side by side (a radix sort of the int16 keys), the 16-byte records moved as one
     order = np.argsort(key, kind="stable")
     sorted_keys = key[order]
@@ -161,9 +164,10 @@ def _pattern(key: int) -> tuple[np.ndarray, list[tuple[int, int]]]:
     return sources, [(slot, ord(c)) for slot, c in literals]
 
 
+@functools.cache
 def _half_records() -> tuple[np.ndarray, np.ndarray]:
     """The 8-byte half-records of 0 .. 99999 (5 ASCII digits, ".", "0", none) as uint64, and the count of
-    trailing zeros of each number (0: 5)."""
+    trailing zeros of each number (0: 5); built on first use (a few ms), not by every import."""
     n = np.arange(10**_HALF)
     places = 10 ** np.arange(_HALF - 1, -1, -1)
     chars = np.zeros((n.size, 8), dtype=np.uint8)
@@ -173,6 +177,3 @@ def _half_records() -> tuple[np.ndarray, np.ndarray]:
     for k in range(1, _HALF + 1):
         trailing[n % 10**k == 0] = k
     return chars.view(np.uint64).ravel(), trailing
-
-
-_HALF_RECORDS, _TRAILING_ZEROS = _half_records()

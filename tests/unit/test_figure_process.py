@@ -1,0 +1,70 @@
+"""Tests of cranectl.cli.figure_process: figures drawn by a process started before the run, as in the command's own."""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+from collections.abc import Mapping
+from pathlib import Path
+
+import pytest
+
+from cranectl.analysis.plotting import plot_figures
+from cranectl.cli.figure_process import FigureProcess
+from cranectl.simulation.result import SimulationResult
+from tests.unit.test_plotting import synthetic_result
+
+pytestmark = pytest.mark.skipif(
+    "fork" not in multiprocessing.get_all_start_methods(), reason="the figure process is forked"
+)
+STEMS = ["fig09_eta", "fig16_support_forces"]
+
+
+def _two(results: Mapping[str, SimulationResult], out_dir: Path) -> list[Path]:
+    return plot_figures(results, out_dir, dpi=40, stems=STEMS, workers=2)
+
+
+def test_the_process_writes_the_files_of_plot_figures(tmp_path: Path) -> None:
+    results = {"optimum": synthetic_result(0.002), "cycloidal": synthetic_result(0.5)}
+    here = plot_figures(results, tmp_path / "here", dpi=40, stems=STEMS)
+    (tmp_path / "there").mkdir()
+    with FigureProcess(lambda: _two) as figures:
+        assert figures._process.is_alive()
+        figures.draw(results, tmp_path / "there")
+        there = figures.wait()
+    assert [p.name for p in there] == [p.name for p in here]
+    for a, b in zip(here, there, strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.name
+    assert figures._process.exitcode == 0
+
+
+def test_a_failure_in_the_process_is_raised_by_wait(tmp_path: Path) -> None:
+    def no_space(results: object, out_dir: Path) -> list[Path]:
+        raise OSError(28, "No space left on device")
+
+    with pytest.raises(OSError, match="No space left") as caught, FigureProcess(lambda: no_space) as figures:
+        figures.draw({"run": synthetic_result(0.01)}, tmp_path)
+        figures.wait()
+    assert caught.value.errno == 28
+    assert any("in the figure process" in note for note in caught.value.__notes__)
+    assert not figures._process.is_alive()
+
+
+def test_a_command_that_fails_first_stops_the_process(tmp_path: Path) -> None:
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match="bad input"), FigureProcess(lambda: _two) as figures:
+        raise ValueError("bad input")  # before anything was drawn
+    assert not figures._process.is_alive()
+    assert figures._process.exitcode != 0  # terminated, not left to import and wait
+    assert time.perf_counter() - start < 30.0
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_disabled_draws_nothing(tmp_path: Path) -> None:
+    def never(results: object, out_dir: Path) -> list[Path]:
+        raise AssertionError("drawn although disabled")
+
+    with FigureProcess(lambda: never, enabled=False) as figures:
+        figures.draw({"run": synthetic_result(0.01)}, tmp_path)
+        assert figures.wait() == []
+    assert figures._process is None
