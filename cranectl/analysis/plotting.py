@@ -326,8 +326,8 @@ def insensitivity_figure(
     return fig
 
 
-# zlib level of the PNG files: the same pixels as the default level 6 in 60 % of its time (7 of the 25 ms per
-# figure at 120 dpi), for files 10-20 % larger
+# zlib level of the PNG files: the same pixels as the default level 6 in about 60 % of its encoding time (fig09
+# of the reference run: 18 against 32 ms), for files 5-20 % larger (the nine figures: 0.98 against 0.88 MB)
 PNG_COMPRESSION = 3
 
 
@@ -340,14 +340,15 @@ def save_png(fig: Figure, path: Path, dpi: int = 120) -> Path:
 
 
 def warm_up() -> None:
-    """Load what the first figure of a process loads (the fonts, the mathtext parser, the Agg renderer), e.g. in
-    a process that will draw figures once its results are there. Changes nothing but matplotlib's caches."""
+    """Load what the first figure of a process loads (the fonts, the mathtext parser, the Agg renderer, the PNG
+    encoder), e.g. in a process that will draw figures once its results are there. Changes nothing but the caches
+    of matplotlib (the figures drawn afterwards have the same pixels)."""
     fig, (ax,) = _new_figure(size=(2.0, 1.5))
     ax.plot([0.0, 1.0], [0.0, 1.0], label="x")
     ax.set_ylabel(r"$\eta_s$ (-)")
     ax.legend(fontsize="small")
     fig.suptitle("warm-up")
-    fig.canvas.draw()
+    fig.savefig(io.BytesIO(), format="png", dpi=40, pil_kwargs={"compress_level": PNG_COMPRESSION})
 
 
 def plot_figures(

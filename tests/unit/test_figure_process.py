@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import multiprocessing
+import subprocess
+import sys
 import time
 from collections.abc import Mapping
 from pathlib import Path
 
 import pytest
+from test_plotting import synthetic_result
 
 from cranectl.analysis.plotting import plot_figures
 from cranectl.cli.figure_process import FigureProcess
 from cranectl.simulation.result import SimulationResult
-from tests.unit.test_plotting import synthetic_result
 
 pytestmark = pytest.mark.skipif(
     "fork" not in multiprocessing.get_all_start_methods(), reason="the figure process is forked"
@@ -68,3 +70,17 @@ def test_disabled_draws_nothing(tmp_path: Path) -> None:
         figures.draw({"run": synthetic_result(0.01)}, tmp_path)
         assert figures.wait() == []
     assert figures._process is None
+
+
+def test_warm_up_changes_no_pixel(tmp_path: Path) -> None:
+    # in fresh processes: a figure drawn after `warm_up` has the bytes of one drawn cold
+    script = (
+        f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); from pathlib import Path; "
+        "from cranectl.analysis import plotting; from test_plotting import synthetic_result; "
+        "sys.argv[2] == 'warm' and plotting.warm_up(); "
+        "plotting.plot_figures({'run': synthetic_result(0.3)}, Path(sys.argv[1]), dpi=60, stems=['fig10_load_path'])"
+    )
+    for mode in ("cold", "warm"):
+        subprocess.run([sys.executable, "-c", script, str(tmp_path / mode), mode], check=True, timeout=300)
+    cold, warm = (tmp_path / mode / "fig10_load_path.png" for mode in ("cold", "warm"))
+    assert cold.read_bytes() == warm.read_bytes()

@@ -2,16 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import io
 from pathlib import Path
 
 import numpy as np
 import pytest
+from test_plotting import synthetic_result
 
 from cranectl.io import number_text
 from cranectl.io.number_text import format_table
 from cranectl.io.results import trajectory_table, write_trajectory_csv
-from tests.unit.test_results import _result
 
 PRECISION = number_text.PRECISION
 
@@ -77,7 +78,11 @@ def test_random_numbers_of_every_size_as_savetxt(seed: int) -> None:
 
 
 def test_trajectory_csv_is_savetxt_text(tmp_path: Path) -> None:
-    result = _result()
+    base = synthetic_result(0.2)
+    # the outputs a trajectory has besides those of the figures, of every size
+    scalars = ("phi", "psi", "alpha", "rope_force", "cylinder_force", "rope_stretch")
+    extra = {name: np.sin(base.t * (k + 1)) * 10.0 ** (3 * k - 6) for k, name in enumerate(scalars)}
+    result = dataclasses.replace(base, outputs={**base.outputs, **extra})
     path = tmp_path / "trajectory.csv"
     write_trajectory_csv(path, result)
     names, table = trajectory_table(result)
