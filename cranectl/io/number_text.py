@@ -1,14 +1,14 @@
 """A table of floats as CSV text, the same characters as ``np.savetxt(fmt="%.10g", delimiter=",")``, vectorised.
 
-`np.savetxt` formats number by number in Python: a quarter of a second for the 12,001 x 32 trajectory of the
-reference run, a fifth of the whole ``cranectl simulate --no-figures`` process. Here the 10 significant digits
-come from NumPy arithmetic, m = rint(|x| 10^(9 - e)) with the decimal exponent e, and the characters from one
+`np.savetxt` formats number by number in Python (for the 12,001 x 32 trajectory of the reference run, about a tenth
+of the whole ``cranectl simulate --no-figures`` process); this takes less than half its time. The 10 significant
+digits come from NumPy arithmetic, m = rint(|x| 10^(9 - e)) with the decimal exponent e, and the characters from one
 pattern per (e, last non-zero digit, sign), applied to all numbers of a pattern at once.
 
-Why the digits are those of ``"%.10g" % x``: for 1e-12 <= |x| <= 1e21 the factor 10^|9 - e| (|9 - e| <= 22) is
-exact, so |x| 10^(9 - e) is one correctly rounded operation, off the exact product by at most 2^-53 of 10^10,
-1.2e-6 of a unit of m's last digit. Rounding to the nearest integer can then differ from the exact decimal
-rounding only where the exact fraction lies within 1.2e-6 of one half; every number whose computed fraction lies
+Why the digits are those of ``"%.10g" % x``: for 1e-12 <= |x| <= 1e21 the factor 10^(9 - e) is exact for
+9 - e >= 0 and correctly rounded below, so |x| 10^(9 - e) is off the exact product by at most 2^-52 of 10^10,
+2.3e-6 of a unit of m's last digit. Rounding to the nearest integer can then differ from the exact decimal
+rounding only where the exact fraction lies within 2.3e-6 of one half; every number whose computed fraction lies
 within 1e-3 of one half (about 0.2 % of them) is formatted by Python's own ``"%.10g" %``, and so are nan, inf
 and the magnitudes outside that range. Zeros are "0" and "-0", as %g writes them.
 """
@@ -24,12 +24,14 @@ __all__ = ["PRECISION", "format_table"]
 PRECISION = 10  # significant digits, as %.10g
 _HALF = PRECISION // 2
 # Fraction of a last-digit unit about one half within which rounding is left to Python (the product's error is
-# below 1.2e-6 of a unit: a margin of 800 times it)
+# below 2.3e-6 of a unit: a margin of 400 times it)
 _TIE_MARGIN = 1e-3
-# Magnitudes the NumPy path takes, and the exponents e they have: 10^(9 - e) is then an exact float
+# Magnitudes the NumPy path takes, and the exponents e they have: |9 - e| <= 22, within the table below
 _SMALLEST, _LARGEST = 1e-12, 1e21
 _E_MIN, _E_MAX = -13, 22  # one beyond the range: log10 may be one off before the correction
-_POWERS = 10.0 ** np.arange(23)  # 10^0 .. 10^22, each exact
+# 10^-22 .. 10^22 as floats: exact from 10^0 on, correctly rounded below (strtod)
+_SCALE_OFFSET = 22
+_SCALE = np.array([float(f"1e{k}") for k in range(-_SCALE_OFFSET, _SCALE_OFFSET + 1)])
 # Bytes of one number's characters (at most 16: "-0.0001234567891", "-1.234567891e-12") and of a record of its
 # digits: 8 per half of 5 digits, d d d d d . 0 <none>, so that the point and a zero are there to copy too
 _BODY = 16
@@ -61,17 +63,18 @@ def format_table(table: np.ndarray, delimiter: str = ",", newline: str = "\n") -
         return newline * values.shape[0] if values.shape[1] == 0 else ""
     flat = values.ravel()
     mantissa, exponent, python = _digits(flat)
-    key = _pattern_keys(flat, mantissa, exponent, python)
+    high, low = np.divmod(mantissa, 10**_HALF)  # the first and the last 5 digits
+    key = _pattern_keys(flat, high, low, exponent, python)
     grid = np.zeros((flat.size, _BODY + 2), dtype=np.uint8)  # a Python text may take one more byte
-    grid[:, :_BODY] = _bodies(mantissa, key)
+    grid[:, :_BODY] = _bodies(high, low, key)
+    python &= flat != 0.0  # zeros have their pattern
     if python.any():
         texts = [b"%.10g" % x for x in flat[python].tolist()]  # the format reproduced
         grid[python, : _BODY + 1] = np.array(texts, dtype=f"S{_BODY + 1}").view(np.uint8).reshape(-1, _BODY + 1)
     ends = np.full(values.shape, ord(delimiter), dtype=np.uint8)
     ends[:, -1] = ord(newline)
     grid[:, -1] = ends.ravel()
-    chars = grid.ravel()
-    return chars[chars != 0].tobytes().decode("ascii")
+    return grid.tobytes().translate(None, b"\0").decode("ascii")
 
 
 def _digits(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -85,8 +88,7 @@ def _digits(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     # log10 may be one off next to a power of ten, and rounding to 10 digits may carry into an 11th: correct e
     # until m has 10 digits (once is enough; a third pass cannot be needed)
     for _ in range(3):
-        power = PRECISION - 1 - exponent
-        scaled = np.where(power >= 0, safe * _POWERS[np.abs(power)], safe / _POWERS[np.abs(power)])
+        scaled = safe * _SCALE[PRECISION - 1 - exponent + _SCALE_OFFSET]
         mantissa = np.rint(scaled)
         # near a tie in any pass (also one whose rounding carried into an 11th digit): Python decides
         python |= np.abs(scaled - np.floor(scaled) - 0.5) < _TIE_MARGIN
@@ -101,21 +103,22 @@ def _digits(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return mantissa.astype(np.int64), exponent, python
 
 
-def _pattern_keys(flat: np.ndarray, mantissa: np.ndarray, exponent: np.ndarray, python: np.ndarray) -> np.ndarray:
+def _pattern_keys(
+    flat: np.ndarray, high: np.ndarray, low: np.ndarray, exponent: np.ndarray, python: np.ndarray
+) -> np.ndarray:
     """The pattern number of each value (see `_N_REGULAR`)."""
-    high, low = np.divmod(mantissa, 10**_HALF)
     trailing = _half_records()[1]
     last = np.where(low != 0, PRECISION - 1 - trailing[low], _HALF - 1 - trailing[high])
     negative = np.signbit(flat).astype(np.int64)
     key = ((exponent - _E_MIN) * PRECISION + last) * 2 + negative
-    key = np.where(flat == 0.0, _ZERO_KEY + negative, key)
-    return np.where(python & (flat != 0.0), _PYTHON_KEY, key).astype(np.int16)
+    key[python] = _PYTHON_KEY
+    key[flat == 0.0] = _ZERO_KEY + negative[flat == 0.0]
+    return key.astype(np.int16)
 
 
-def _bodies(mantissa: np.ndarray, key: np.ndarray) -> np.ndarray:
+def _bodies(high: np.ndarray, low: np.ndarray, key: np.ndarray) -> np.ndarray:
     """(N, 16) bytes: the characters of each number by its pattern, 0 where there are none."""
-    high, low = np.divmod(mantissa, 10**_HALF)
-    records = np.empty((mantissa.size, 2), dtype=np.uint64)
+    records = np.empty((high.size, 2), dtype=np.uint64)
     half_records = _half_records()[0]
     records[:, 0] = half_records[high]
     records[:, 1] = half_records[low]
@@ -125,13 +128,13 @@ def _bodies(mantissa: np.ndarray, key: np.ndarray) -> np.ndarray:
     rows = records.view(np.complex128).ravel()[order].view(np.uint8).reshape(-1, _BODY)
     starts = np.flatnonzero(np.diff(sorted_keys, prepend=-1))
     ends = np.append(starts[1:], key.size)
-    out = np.zeros_like(rows)
+    out = np.empty_like(rows)
     for start, end in zip(starts.tolist(), ends.tolist(), strict=True):
         sources, literals = _pattern(int(sorted_keys[start]))
-        block = rows[start:end][:, sources]
+        block = out[start:end]
+        np.take(rows[start:end], sources, axis=1, out=block)
         for slot, char in literals:
             block[:, slot] = char
-        out[start:end] = block
     bodies = np.empty_like(out)
     bodies.view(np.complex128).ravel()[order] = out.view(np.complex128).ravel()
     return bodies
