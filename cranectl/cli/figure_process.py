@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import multiprocessing
+import pickle
 import traceback
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -52,9 +53,12 @@ def _serve(conn: Any, plot: Callable[[], PlotFunction]) -> None:
         exc.add_note(f"(in the figure process)\n{traceback.format_exc()}")
         reply = ("error", exc)
     try:
-        conn.send(reply)
-    except Exception:  # an exception that cannot be pickled: its text instead
-        conn.send(("error", RuntimeError(f"{type(reply[1]).__name__}: {reply[1]}")))
+        try:
+            conn.send(reply)
+        except (pickle.PicklingError, TypeError, AttributeError):  # an exception that cannot be pickled: its text
+            conn.send(("error", RuntimeError(f"{type(reply[1]).__name__}: {reply[1]}")))
+    except OSError:  # the command is gone (killed): nobody to tell
+        return
 
 
 class FigureProcess:
