@@ -327,7 +327,7 @@ def insensitivity_figure(
 
 
 # zlib level of the PNG files: the same pixels as the default level 6 in about 60 % of its encoding time (fig09
-# of the reference run: 18 against 32 ms), for files 5-20 % larger (the nine figures: 0.98 against 0.88 MB)
+# of the reference run: 18 against 32 ms), for files 2-17 % larger (the nine figures: 0.98 against 0.88 MB)
 PNG_COMPRESSION = 3
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import multiprocessing
 import pickle
+import sys
 import traceback
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -86,6 +87,9 @@ class FigureProcess:
 
     def __enter__(self) -> FigureProcess:
         if self._forked:
+            # nothing buffered may be written twice, once by each process
+            sys.stdout.flush()
+            sys.stderr.flush()
             context = multiprocessing.get_context("fork")
             self._conn, child = context.Pipe()
             # not a daemon: it forks the processes that draw (`plot_figures`)
