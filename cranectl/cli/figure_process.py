@@ -14,6 +14,7 @@ import dataclasses
 import multiprocessing
 import pickle
 import sys
+import threading
 import traceback
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -84,6 +85,8 @@ class FigureProcess:
         self._paths: list[Path] = []
         self._asked = False
         self._done = False  # the drawing process has replied (and ends by itself)
+        self._sender: threading.Thread | None = None
+        self._send_error: OSError | None = None
 
     def __enter__(self) -> FigureProcess:
         if self._forked:
@@ -104,15 +107,29 @@ class FigureProcess:
             return
         self._asked = True
         if self._forked:
-            self._conn.send(({label: _plain(r) for label, r in results.items()}, Path(out_dir)))
+            # sent by a thread: a process still importing matplotlib reads 8 MB of results only once it is ready,
+            # and this one writes its files meanwhile (the pipe's writes release the GIL)
+            request = ({label: _plain(r) for label, r in results.items()}, Path(out_dir))
+            self._sender = threading.Thread(target=self._send, args=(request,), name="figure-request", daemon=True)
+            self._sender.start()
         else:
             self._paths = self._plot()(results, Path(out_dir))
+
+    def _send(self, request: object) -> None:
+        try:
+            self._conn.send(request)
+        except OSError as exc:  # the process is gone; `wait` says so
+            self._send_error = exc
 
     def wait(self) -> list[Path]:
         """The files drawn, once they are written; re-raises the drawing process's exception."""
         if not (self._forked and self._asked):
             return self._paths
+        if self._sender is not None:
+            self._sender.join()
         try:
+            if self._send_error is not None:
+                raise EOFError
             status, value = self._conn.recv()
         except EOFError:
             self._done = True
@@ -135,3 +152,5 @@ class FigureProcess:
             # the command failed, or left before its figures were done: stop the process instead of waiting
             self._process.terminate()
         self._process.join()
+        if self._sender is not None:
+            self._sender.join(5.0)  # its write fails at once on the closed pipe

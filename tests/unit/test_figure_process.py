@@ -13,6 +13,7 @@ import pytest
 from test_plotting import synthetic_result
 
 from cranectl.analysis.plotting import plot_figures
+from cranectl.cli import figure_process
 from cranectl.cli.figure_process import FigureProcess
 from cranectl.simulation.result import SimulationResult
 
@@ -84,3 +85,14 @@ def test_warm_up_changes_no_pixel(tmp_path: Path) -> None:
         subprocess.run([sys.executable, "-c", script, str(tmp_path / mode), mode], check=True, timeout=300)
     cold, warm = (tmp_path / mode / "fig10_load_path.png" for mode in ("cold", "warm"))
     assert cold.read_bytes() == warm.read_bytes()
+
+
+def test_draw_does_not_wait_for_a_process_still_warming_up(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # the results (megabytes) are sent while the command writes its other files, not once the process reads them
+    monkeypatch.setattr(figure_process, "_warm_up", lambda: time.sleep(3.0))
+    results = {"run": synthetic_result(0.01, t_end=400.0)}  # 20,001 samples: more than a pipe holds
+    with FigureProcess(lambda: _two) as figures:
+        start = time.perf_counter()
+        figures.draw(results, tmp_path)
+        assert time.perf_counter() - start < 1.5
+        assert [p.name for p in figures.wait()] == [f"{stem}.png" for stem in STEMS]
