@@ -6,11 +6,13 @@ untimed run first fills it). The figures print the median, the fastest and the s
 with and without figures (``--no-figures``), and the share of the imports from ``python -X importtime``.
 The machine's load average is printed too: on a shared machine, compare medians of runs taken together only.
 
-Usage: ``python benchmarks/cli.py [--repeats N] [--t-end S] [--python EXE] [--source DIR] [--only-figures]
-[--no-bytecode-cache]``; ``--source DIR`` times the package found in DIR (put first on PYTHONPATH) instead of the
-installed one, e.g. another checkout; ``--only-figures`` skips the case without figures (for a version without
-``--no-figures``). The runs cache their bytecode in the temporary directory, as an installed package has it,
-even where ``PYTHONDONTWRITEBYTECODE`` is set; ``--no-bytecode-cache`` keeps the environment's setting.
+Usage: ``python benchmarks/cli.py [--repeats N] [--t-end S] [--python EXE] [--source DIR] [--against DIR]
+[--only-figures] [--no-bytecode-cache]``; ``--source DIR`` times the package found in DIR (put first on PYTHONPATH)
+instead of the installed one, e.g. another checkout; ``--against DIR`` times a second checkout run for run in turn
+with the first, so that both see the same load of a shared machine; ``--only-figures`` skips the case without
+figures (for a version without ``--no-figures``). The runs cache their bytecode in the temporary directory, as an
+installed package has it, even where ``PYTHONDONTWRITEBYTECODE`` is set; ``--no-bytecode-cache`` keeps the
+environment's setting.
 """
 
 from __future__ import annotations
@@ -71,12 +73,25 @@ def _import_seconds(cmd: list[str], env: dict[str, str], cwd: Path) -> float:
     return total / 1e6
 
 
+def _report(label: str, walls: list[float], cpus: list[float], imports: float | None) -> None:
+    tail = "" if imports is None else f"; imports {imports:.2f} s of one run"
+    print(
+        f"{label}: wall median {statistics.median(walls):.2f} s (min {min(walls):.2f}, max {max(walls):.2f}), "
+        f"CPU median {statistics.median(cpus):.2f} s, {len(walls)} runs{tail}"
+    )
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7, help="timed runs per case (default 7)")
     parser.add_argument("--t-end", type=float, help="simulated time, s (default: the problem's, 120 s)")
     parser.add_argument("--python", default=sys.executable, help="the interpreter to run (default: this one)")
     parser.add_argument("--source", help="a directory put first on PYTHONPATH (time that checkout's cranectl)")
+    parser.add_argument(
+        "--against",
+        metavar="DIR",
+        help="another checkout, timed run for run in turn with --source (both see the same load)",
+    )
     parser.add_argument(
         "--only-figures", action="store_true", help="time the run with figures only (a version without --no-figures)"
     )
@@ -88,21 +103,29 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         cwd = Path(tmp)
-        env = _env(args.source, None if args.no_bytecode_cache else cwd / "pycache")
+        sources = [args.source] + ([args.against] if args.against else [])
+        envs = {
+            source: _env(source, None if args.no_bytecode_cache else cwd / f"pycache{i}")
+            for i, source in enumerate(sources)
+        }
         bytecode = "as the environment says" if args.no_bytecode_cache else "cached (filled by the untimed run)"
-        print(f"python {args.python}; cranectl from {args.source or 'the installed package'}; bytecode {bytecode}")
+        names = " against ".join(str(source or "the installed package") for source in sources)
+        print(f"python {args.python}; cranectl from {names}; bytecode {bytecode}")
         print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} CPUs")
-        warm = _command(args.python, cwd / "warm", args.t_end, True)
-        _time_runs(warm, env, cwd, 1)  # fills the compiled-model cache and the page cache
+        for env in envs.values():  # fills the compiled-model cache, the bytecode and the page cache
+            _time_runs(_command(args.python, cwd / "warm", args.t_end, True), env, cwd, 1)
         for figures in (True,) if args.only_figures else (True, False):
             cmd = _command(args.python, cwd / "out", args.t_end, figures)
-            walls, cpus = _time_runs(cmd, env, cwd, args.repeats)
-            imports = _import_seconds(cmd, env, cwd)
+            times: dict[str | None, tuple[list[float], list[float]]] = {source: ([], []) for source in sources}
+            for _ in range(args.repeats):  # in turn, so that a change of the machine's load hits both
+                for source in sources:
+                    walls, cpus = _time_runs(cmd, envs[source], cwd, 1)
+                    times[source][0].extend(walls)
+                    times[source][1].extend(cpus)
             label = "with figures   " if figures else "without figures"
-            print(
-                f"{label}: wall median {statistics.median(walls):.2f} s (min {min(walls):.2f}, max {max(walls):.2f}), "
-                f"CPU median {statistics.median(cpus):.2f} s, {len(walls)} runs; imports {imports:.2f} s of one run"
-            )
+            for source in sources:
+                imports = _import_seconds(cmd, envs[source], cwd)
+                _report(f"{label}{f' [{source}]' if args.against else ''}", *times[source], imports)
         print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
