@@ -42,18 +42,26 @@ def _warm_up() -> None:
 
 def _serve(conn: Any, plot: Callable[[], PlotFunction]) -> None:
     """The drawing process: import and warm up, draw once asked, send back the paths or the exception."""
+    failure: BaseException | None = None
     try:
         _warm_up()
-        request = conn.recv()
+    except KeyboardInterrupt:
+        return
+    except BaseException as exc:  # e.g. matplotlib missing: the command hears of it when it asks for figures
+        exc.add_note(f"(in the figure process)\n{traceback.format_exc()}")
+        failure = exc
+    try:
+        plain, out_dir = conn.recv()
     except (EOFError, KeyboardInterrupt):  # the command ended (or was interrupted) before asking
         return
-    plain, out_dir = request
-    results = {label: SimulationResult(**fields) for label, fields in plain.items()}
-    try:
-        reply: tuple[str, object] = ("ok", plot()(results, out_dir))
-    except BaseException as exc:  # every failure goes back to the command, which reports it
-        exc.add_note(f"(in the figure process)\n{traceback.format_exc()}")
-        reply = ("error", exc)
+    reply: tuple[str, object] = ("error", failure)
+    if failure is None:
+        results = {label: SimulationResult(**fields) for label, fields in plain.items()}
+        try:
+            reply = ("ok", plot()(results, out_dir))
+        except BaseException as exc:  # every failure goes back to the command, which reports it
+            exc.add_note(f"(in the figure process)\n{traceback.format_exc()}")
+            reply = ("error", exc)
     try:
         try:
             conn.send(reply)

@@ -96,3 +96,14 @@ def test_draw_does_not_wait_for_a_process_still_warming_up(tmp_path: Path, monke
         figures.draw(results, tmp_path)
         assert time.perf_counter() - start < 1.5
         assert [p.name for p in figures.wait()] == [f"{stem}.png" for stem in STEMS]
+
+
+def test_a_failed_warm_up_is_raised_by_wait(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    def no_matplotlib() -> None:
+        raise ImportError("No module named 'matplotlib'")
+
+    monkeypatch.setattr(figure_process, "_warm_up", no_matplotlib)
+    with pytest.raises(ImportError, match="matplotlib"), FigureProcess(lambda: _two) as figures:
+        figures.draw({"run": synthetic_result(0.01)}, tmp_path)
+        figures.wait()
+    assert list(tmp_path.iterdir()) == []
