@@ -18,6 +18,7 @@ from cranectl.verify.compare import (
     write_verification,
 )
 from cranectl.verify.exudyn_model import ExudynOptions, ExudynRun, exudyn_available, simulate_exudyn
+from cranectl.verify.spectra import SpectralPeak, spectral_peak
 
 __all__ = [
     "COMPARED",
@@ -27,6 +28,7 @@ __all__ = [
     "Discrepancy",
     "ExudynOptions",
     "ExudynRun",
+    "SpectralPeak",
     "Verification",
     "compare_results",
     "criteria_markdown",
@@ -34,6 +36,7 @@ __all__ = [
     "judge",
     "run_verification",
     "simulate_exudyn",
+    "spectral_peak",
     "table_markdown",
     "write_verification",
 ]

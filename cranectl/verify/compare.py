@@ -2,14 +2,17 @@
 
 Per output (eta, load sway, eta_s, chassis z, y, rx): each model's dominant period after the slew, their ratio,
 the amplitude ratio after the slew (amplitude = half the peak-to-peak range over [T, t_end]; for the sway the
-largest horizontal load-tip distance), the largest difference during [0, T], and each model's wall time. A further
-row gives the largest distance between the two load paths during [0, T].
+largest horizontal load-tip distance), the largest difference during [0, T], each model's wall time, and each
+model's spectral peak at the other model's dominant period (`spectral_peak`). A further row gives the largest
+distance between the two load paths during [0, T].
 
 The acceptance criteria (`CRITERIA`, judged by `judge`): the periods of eta, the load sway and the chassis motions
-agree within 0.5 %; during the slew the load paths agree within 2 cm and eta (about 1) within 0.02; after it the
-residual sway amplitudes agree within max(5 % of cranectl's, 0.1 mm) (5 % of a sway-free optimum's 0.05 mm would
-be 2 micrometres, below the Exudyn model's own discretisation error: its beam mesh and axial stiffness factor move
-its residual by up to 0.04 mm) and eta's residual amplitude within 5 %.
+agree within 0.5 % at each model's dominant component, which must also be a component of the other model's
+residue (a residue of two components may peak at either; see `_period_criterion`); during the slew the load
+paths agree within 2 cm and eta (about 1) within 0.02; after it the residual sway amplitudes agree within max(5 %
+of cranectl's, 0.1 mm) (5 % of a sway-free optimum's 0.05 mm would be 2 micrometres, below the Exudyn model's own
+discretisation error: its beam mesh and axial stiffness factor move its residual by up to 0.04 mm) and eta's
+residual amplitude within 5 %.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from cranectl.problem.schema import Problem
 from cranectl.simulation.result import SimulationResult
 from cranectl.simulation.simulate import SimulationOptions, simulate
 from cranectl.verify.exudyn_model import ExudynOptions, simulate_exudyn
+from cranectl.verify.spectra import spectral_peak
 
 __all__ = [
     "COMPARED",
@@ -103,6 +107,12 @@ class Discrepancy:
         Largest |cranectl - Exudyn| during [0, T], in `unit`.
     wall_cranectl, wall_exudyn : float
         Integration wall time of each model for the whole run, s.
+    period_exudyn_at_cranectl, share_exudyn_at_cranectl : float
+        Exudyn's spectral peak at cranectl's dominant component (`spectral_peak` within 1/span of it): its
+        period, s, and its size relative to Exudyn's dominant one, - (nan where Exudyn has no peak there).
+    period_cranectl_at_exudyn, share_cranectl_at_exudyn : float
+        cranectl's spectral peak at Exudyn's dominant component, likewise. Where both models' dominant periods
+        are the same component these equal the other model's dominant period and 1.
     """
 
     output: str
@@ -116,11 +126,22 @@ class Discrepancy:
     max_diff_slew: float
     wall_cranectl: float
     wall_exudyn: float
+    period_exudyn_at_cranectl: float = float("nan")
+    share_exudyn_at_cranectl: float = float("nan")
+    period_cranectl_at_exudyn: float = float("nan")
+    share_cranectl_at_exudyn: float = float("nan")
 
 
 # Acceptance limits: relative period difference, -; load path during the slew, m; eta during the slew, -;
 # residual sway amplitude: relative, - and absolute floor, m; eta's residual amplitude, relative, -
 PERIOD_TOL = 0.005
+# Smallest size, relative to a residue's dominant component, of a spectral peak that counts as a component of it:
+# above the Hann window's leakage of a component 3 or more frequency resolutions 1/span away (at most 0.85 % of
+# it; 3e-7 across the 90 resolutions between the 1.02 s structural and the 7.5 s pendulum components of a 105 s
+# residue), below the smallest real component the models' residues share (cranectl's 7.5 s part of the energy
+# optimum's chassis_rx residue: 3.3 % of its 1.02 s part, docs/verification.md)
+COMPONENT_FLOOR = 0.01
+_SAME = 1.0 - 1e-6  # a share this close to 1 is the dominant component itself
 LOAD_PATH_TOL = 0.02
 ETA_SLEW_TOL = 0.02
 SWAY_AMPLITUDE_REL, SWAY_AMPLITUDE_FLOOR = 0.05, 1e-4
@@ -154,13 +175,36 @@ class Criterion:
 
 
 def _period_criterion(row: Discrepancy) -> Criterion:
-    diff = abs(row.period_ratio - 1.0)
-    return Criterion(
-        f"period {row.output}",
-        f"|Exudyn / cranectl - 1| <= {100 * PERIOD_TOL:g} %",
-        f"{row.period_exudyn:.6g} s / {row.period_cranectl:.6g} s: {100 * diff:.3g} %",
-        bool(diff <= PERIOD_TOL),  # NaN fails
+    """Each model's dominant component must be a component of the other model's residue with the same period.
+
+    Where both dominant periods are one component this is |Exudyn / cranectl - 1| <= PERIOD_TOL. A residue of
+    two components has a dominant period that depends on their relative size: then each model's dominant
+    component is looked up in the other model's spectrum, must stand above the window's leakage there
+    (COMPONENT_FLOOR of that model's dominant size) and must have the same period within PERIOD_TOL. How large
+    each component is, is the amplitude criteria's concern.
+    """
+    at_c = abs(row.period_exudyn_at_cranectl / row.period_cranectl - 1.0)  # NaN where either is undefined
+    at_e = abs(row.period_exudyn / row.period_cranectl_at_exudyn - 1.0)
+    shares = (row.share_exudyn_at_cranectl, row.share_cranectl_at_exudyn)
+    passed = bool(at_c <= PERIOD_TOL and at_e <= PERIOD_TOL and min(shares) >= COMPONENT_FLOOR)
+    requirement = (
+        f"|Exudyn / cranectl - 1| <= {100 * PERIOD_TOL:g} % at each model's spectral peak, a component of the "
+        f"other's (>= {100 * COMPONENT_FLOOR:g} % of its largest)"
     )
+    if shares[0] >= _SAME and shares[1] >= _SAME:  # both peaks are the same component
+        measured = f"{row.period_exudyn:.6g} s / {row.period_cranectl:.6g} s: {100 * at_c:.3g} %"
+    else:
+        measured = (
+            f"two components: at cranectl's peak {row.period_cranectl:.6g} s Exudyn "
+            f"{row.period_exudyn_at_cranectl:.6g} s ({100 * at_c:.3g} %, {_share(shares[0])} of its largest); at "
+            f"Exudyn's peak {row.period_exudyn:.6g} s cranectl {row.period_cranectl_at_exudyn:.6g} s "
+            f"({100 * at_e:.3g} %, {_share(shares[1])} of its largest)"
+        )
+    return Criterion(f"period {row.output}", requirement, measured, passed)
+
+
+def _share(value: float) -> str:
+    return "no peak" if not math.isfinite(value) else f"{100 * value:.3g} %"
 
 
 def judge(rows: tuple[Discrepancy, ...]) -> tuple[Criterion, ...]:
@@ -283,12 +327,14 @@ def compare_results(cranectl: SimulationResult, exudyn: SimulationResult) -> tup
         b = _on_grid(t, t_e, signal(exudyn))
         if name == "load_sway":
             # The period of a planar sway is that of its projection on the main direction
-            xy_a, xy_b = _sway_xy(cranectl)[after], _on_grid(t, t_e, _sway_xy(exudyn))[after]
-            p_a, p_b = dominant_period(t[after], _principal(xy_a)), dominant_period(t[after], _principal(xy_b))
+            x_a = _principal(_sway_xy(cranectl)[after])
+            x_b = _principal(_on_grid(t, t_e, _sway_xy(exudyn))[after])
             amp_a, amp_b = float(np.max(a[after])), float(np.max(b[after]))
         else:
-            p_a, p_b = dominant_period(t[after], a[after]), dominant_period(t[after], b[after])
+            x_a, x_b = a[after], b[after]
             amp_a, amp_b = 0.5 * float(np.ptp(a[after])), 0.5 * float(np.ptp(b[after]))
+        p_a, p_b = dominant_period(t[after], x_a), dominant_period(t[after], x_b)
+        e_at_c, c_at_e = spectral_peak(t[after], x_b, p_a, p_b), spectral_peak(t[after], x_a, p_b, p_a)
         rows.append(
             Discrepancy(
                 output=name,
@@ -302,6 +348,10 @@ def compare_results(cranectl: SimulationResult, exudyn: SimulationResult) -> tup
                 max_diff_slew=float(np.max(np.abs(a[during] - b[during]))),
                 wall_cranectl=cranectl.wall_s,
                 wall_exudyn=exudyn.wall_s,
+                period_exudyn_at_cranectl=e_at_c.period,
+                share_exudyn_at_cranectl=e_at_c.share,
+                period_cranectl_at_exudyn=c_at_e.period,
+                share_cranectl_at_exudyn=c_at_e.share,
             )
         )
     load_a = np.asarray(cranectl.outputs["load"])
@@ -377,6 +427,10 @@ _COLUMNS = (
     "max_diff_slew",
     "wall_cranectl",
     "wall_exudyn",
+    "period_exudyn_at_cranectl",
+    "share_exudyn_at_cranectl",
+    "period_cranectl_at_exudyn",
+    "share_cranectl_at_exudyn",
 )
 
 

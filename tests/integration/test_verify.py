@@ -31,6 +31,7 @@ from cranectl.simulation.result import SimulationResult
 from cranectl.verify.compare import (
     COMPARED,
     CRITERIA,
+    Criterion,
     Discrepancy,
     Verification,
     compare_results,
@@ -198,9 +199,18 @@ def test_writes_table_and_figures(verification: Verification, tmp_path: Path) ->
 # --------------------------------------------------------------------------------------------
 
 
-def _synthetic(period: float, amplitude: float, dt: float = 0.01, t_end: float = 60.0) -> SimulationResult:
+def _synthetic(
+    period: float,
+    amplitude: float,
+    dt: float = 0.01,
+    t_end: float = 60.0,
+    second: tuple[float, float] | None = None,
+) -> SimulationResult:
+    """Every output a sinusoid of the period (s) and amplitude, plus an optional second (period, amplitude)."""
     t = np.arange(0.0, t_end + dt / 2, dt)
     s = amplitude * np.sin(2.0 * math.pi * t / period)
+    if second is not None:
+        s = s + second[1] * np.sin(2.0 * math.pi * t / second[0] + 0.3)
     n = t.size
     tip = np.zeros((n, 3))
     load = np.column_stack([s, 0.5 * s, np.zeros(n)])
@@ -274,5 +284,60 @@ def test_identical_runs_pass_and_a_period_1_percent_off_fails() -> None:
     off = {c.name: c for c in judge(compare_results(_synthetic(7.0, 1.0), _synthetic(7.07, 1.0)))}
     assert not off["period load_sway"].passed and not off["period eta"].passed
     assert "FAIL" in criteria_markdown(tuple(off.values()))
-    nan = {c.name: c for c in judge(_rows(period_ratio=float("nan")))}
+    nan = {c.name: c for c in judge(_rows(period_cranectl=float("nan"), period_ratio=float("nan")))}
     assert not nan["period load_sway"].passed  # an undefined period is no pass
+
+
+# The energy optimum's chassis_y residue over [15, 120] s as measured (docs/verification.md): cranectl's spectrum
+# peaks at its 1.02 s structural component with a 7.5 s pendulum component of 4.4 % of it; Exudyn's peaks at
+# 7.5 s with the 1.02 s component at 14 % of it (its residual pendulum sway is larger, under the sway floor).
+STRUCTURAL_C, PENDULUM_C, STRUCTURAL_E, PENDULUM_E = 1.01944, 7.50682, 1.02018, 7.50764
+
+
+def _residue(structural: tuple[float, float], pendulum: tuple[float, float] | None) -> SimulationResult:
+    """A residue of the two components (period s, amplitude) over 120 s after a 15 s slew."""
+    result = _synthetic(*structural, t_end=120.0, second=pendulum)
+    return dataclasses.replace(result, slew_end=15.0)
+
+
+def _period_verdicts(cranectl: SimulationResult, exudyn: SimulationResult) -> dict[str, Criterion]:
+    return {c.name: c for c in judge(compare_results(cranectl, exudyn)) if c.name.startswith("period")}
+
+
+def test_two_components_that_peak_differently_pass_at_both_peaks() -> None:
+    c = _residue((STRUCTURAL_C, 1.0), (PENDULUM_C, 0.044))
+    e = _residue((STRUCTURAL_E, 0.14), (PENDULUM_E, 1.0))
+    rows = {r.output: r for r in compare_results(c, e)}
+    # the argmax of the spectra are different components: the former criterion (dominant periods) failed
+    assert rows["chassis_y"].period_ratio == pytest.approx(PENDULUM_E / STRUCTURAL_C, rel=1e-4)
+    # each model's peak is found in the other at its own period, with its relative size
+    assert rows["chassis_y"].period_exudyn_at_cranectl == pytest.approx(STRUCTURAL_E, rel=1e-5)
+    assert rows["chassis_y"].share_exudyn_at_cranectl == pytest.approx(0.14, rel=0.02)
+    assert rows["chassis_y"].period_cranectl_at_exudyn == pytest.approx(PENDULUM_C, rel=1e-5)
+    assert rows["chassis_y"].share_cranectl_at_exudyn == pytest.approx(0.044, rel=0.02)
+    verdicts = _period_verdicts(c, e)
+    assert all(v.passed for v in verdicts.values()), verdicts
+    assert verdicts["period chassis_y"].measured.startswith("two components: at cranectl's peak 1.01944 s")
+
+
+@pytest.mark.parametrize(
+    ("cranectl_pendulum", "why"),
+    [
+        ((7.60, 0.044), "cranectl's pendulum component 1.2 % longer"),
+        ((PENDULUM_C, 0.005), "cranectl's pendulum component under the 1 % floor of a component"),
+        (None, "no pendulum component in cranectl (only the window's leakage, 3e-7)"),
+    ],
+)
+def test_two_components_fail_where_one_differs(cranectl_pendulum: tuple[float, float] | None, why: str) -> None:
+    c = _residue((STRUCTURAL_C, 1.0), cranectl_pendulum)
+    e = _residue((STRUCTURAL_E, 0.14), (PENDULUM_E, 1.0))
+    verdict = _period_verdicts(c, e)["period chassis_y"]
+    assert not verdict.passed, (why, verdict)
+
+
+def test_a_single_component_with_a_wrong_period_fails_whatever_its_size() -> None:
+    # 1e-9 m of residue 0.6 % off: the period criterion has no size floor, a resolved residue is judged
+    c = _residue((PENDULUM_C, 1e-9), None)
+    verdicts = _period_verdicts(c, _residue((PENDULUM_C * 1.006, 1e-9), None))
+    assert not any(v.passed for v in verdicts.values()), verdicts
+    assert all(v.passed for v in _period_verdicts(c, _residue((PENDULUM_C * 1.004, 1e-9), None)).values())
