@@ -2,8 +2,9 @@
 
 The period criterion of `cranectl verify` compares each model's dominant period (the peak of its spectrum,
 `cranectl.analysis.metrics.dominant_period`) with the other model's spectrum at that period. A residue that mixes
-two components of similar size has no single dominant period: its peak picks either component, depending on a
-few per cent of their sizes, so the two models' peaks may be different components while the spectra agree. These
+two components peaks at the larger one, so when the models weigh them differently (the default optimum's chassis
+residue: a decaying 1.02 s structural part of equal size in both, a 7.5 s pendulum part 165 times larger in
+Exudyn, both far below the amplitude floors) their peaks are different components while both periods agree. These
 functions give the period and the size of a signal's spectral peak near a given period, with the same window as
 `dominant_period` (Hann, the window-weighted mean removed, a non-uniform grid resampled onto a uniform one).
 
