@@ -1,10 +1,12 @@
-"""Shared fixtures: the reference crane is built once per test session; optional dependencies by `optional`."""
+"""Shared fixtures: the reference and the control crane, built once per test session; optional dependencies by
+`optional`."""
 
 from __future__ import annotations
 
 import importlib
 import os
 from collections.abc import Callable
+from pathlib import Path
 from types import ModuleType
 
 import matplotlib
@@ -13,7 +15,7 @@ import pytest
 matplotlib.use("Agg")
 
 from cranectl.model.crane import Crane, build_crane
-from cranectl.problem.files import load_default_problem
+from cranectl.problem.files import load_default_problem, load_problem
 from cranectl.problem.schema import Problem
 
 
@@ -25,6 +27,17 @@ def reference_problem() -> Problem:
 @pytest.fixture(scope="session")
 def reference_crane(reference_problem: Problem) -> Crane:
     return build_crane(reference_problem)
+
+
+@pytest.fixture(scope="session")
+def control_problem() -> Problem:
+    """The closed loop's problem (`cranectl control`'s default): the reference crane with luffing limits."""
+    return load_problem(Path(__file__).resolve().parents[1] / "problems" / "dut0203_control.toml")
+
+
+@pytest.fixture(scope="session")
+def control_crane(control_problem: Problem) -> Crane:
+    return build_crane(control_problem)
 
 
 def in_ci() -> bool:

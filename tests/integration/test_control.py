@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,21 +13,8 @@ from cranectl.control.loop import Controller, loop_sensors, run_loop
 from cranectl.control.output import open_loop_profile
 from cranectl.control.plant import Commands, Plant
 from cranectl.control.scenario import Scenario
-from cranectl.model.crane import Crane, build_crane
-from cranectl.problem.files import load_problem
+from cranectl.model.crane import Crane
 from cranectl.problem.schema import Problem
-
-CONTROL_PROBLEM = Path(__file__).resolve().parents[2] / "problems" / "dut0203_control.toml"
-
-
-@pytest.fixture(scope="module")
-def control_problem() -> Problem:
-    return load_problem(CONTROL_PROBLEM)
-
-
-@pytest.fixture(scope="module")
-def control_crane(control_problem: Problem) -> Crane:
-    return build_crane(control_problem)
 
 
 def _hold(plant: Plant) -> Commands:

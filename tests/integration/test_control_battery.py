@@ -12,16 +12,15 @@ import pytest
 from cranectl.control.battery import case_path, run_battery
 from cranectl.control.loop import run_loop
 from cranectl.control.scenario import Scenario
-from cranectl.problem.files import load_problem
+from cranectl.problem.schema import Problem
 
-CONTROL_PROBLEM = Path(__file__).resolve().parents[2] / "problems" / "dut0203_control.toml"
 KEYS = ("scenario", "controller", "slew_end_s", "residual_sway_m", "final_angle_error_rad", "limits_ok", "failed_steps")
 T_END = 1.5  # s: tiny cases
 
 
 @pytest.mark.slow
-def test_battery_runs_its_cases_in_workers_and_resumes(tmp_path: Path) -> None:
-    problem = load_problem(CONTROL_PROBLEM)
+def test_battery_runs_its_cases_in_workers_and_resumes(tmp_path: Path, control_problem: Problem) -> None:
+    problem = control_problem
     scenarios = [Scenario(name="nominal"), Scenario(name="rope_plus10", rope_length_error=0.10)]
     cases = tmp_path / "cases"
     seen: list[str] = []
@@ -52,10 +51,12 @@ def test_battery_runs_its_cases_in_workers_and_resumes(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_battery_on_a_dask_cluster_gives_the_local_rows(tmp_path: Path, optional: Callable[[str], ModuleType]) -> None:
+def test_battery_on_a_dask_cluster_gives_the_local_rows(
+    tmp_path: Path, optional: Callable[[str], ModuleType], control_problem: Problem
+) -> None:
     # the same cases on a live (local) Dask scheduler's workers: the rows equal the in-process runs'
     distributed = optional("distributed")  # a skip where it is missing; in CI (the dev extra has it) a failure
-    problem = load_problem(CONTROL_PROBLEM)
+    problem = control_problem
     scenarios = [Scenario(name="nominal"), Scenario(name="rope_plus10", rope_length_error=0.10)]
     cases = tmp_path / "cases"
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:

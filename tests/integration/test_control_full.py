@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,21 +13,9 @@ from cranectl.control.full_model import FullControlModel, full_model
 from cranectl.control.loop import run_loop
 from cranectl.control.plant import Commands, Plant
 from cranectl.control.scenario import Scenario
-from cranectl.model.crane import Crane, build_crane
-from cranectl.problem.files import load_problem, with_values
+from cranectl.model.crane import Crane
+from cranectl.problem.files import with_values
 from cranectl.problem.schema import Problem, ProblemError
-
-CONTROL_PROBLEM = Path(__file__).resolve().parents[2] / "problems" / "dut0203_control.toml"
-
-
-@pytest.fixture(scope="module")
-def control_problem() -> Problem:
-    return load_problem(CONTROL_PROBLEM)
-
-
-@pytest.fixture(scope="module")
-def control_crane(control_problem: Problem) -> Crane:
-    return build_crane(control_problem)
 
 
 @pytest.fixture(scope="module")
@@ -111,7 +98,7 @@ def test_full_model_refuses_a_solver_other_than_the_rti(control_problem: Problem
     with pytest.raises(ProblemError) as err:
         run_loop(problem, Scenario(name="nominal"), crane=control_crane, t_end=0.2)
     assert err.value.key == "control.solver"
-    assert err.value.source == str(CONTROL_PROBLEM)
+    assert err.value.source == str(control_problem.source)
 
 
 @pytest.mark.slow
