@@ -18,7 +18,7 @@ import copy
 import datetime as dt
 import math
 import re
-from collections.abc import Collection, Iterator
+from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,6 +27,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
+from toml_document import DocPath, comparable, dotted, dumps, get_path, norm_key, resolves, walk
 
 from cranectl.model.crane import build_crane
 from cranectl.model.statics import StaticsError
@@ -39,131 +40,10 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-Path_ = tuple[str | int, ...]
-
 BASE_TEXT = default_problem_path().read_text(encoding="utf-8")
 BASE: dict[str, Any] = tomllib.loads(BASE_TEXT)
 CYCLE_TEXT = (default_problem_path().parent / "dut0203_working_cycle.toml").read_text(encoding="utf-8")
 CYCLE: dict[str, Any] = tomllib.loads(CYCLE_TEXT)
-
-# --------------------------------------------------------------------------------------------
-# A small TOML writer (tables, [[jib.sections]], inline tables and arrays, nan/inf, dates)
-# --------------------------------------------------------------------------------------------
-
-_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
-
-
-def _string(s: str) -> str:
-    """A TOML basic string: quote, backslash and the control characters escaped."""
-    body = "".join(
-        f"\\{c}" if c in '"\\' else (f"\\u{ord(c):04x}" if ord(c) < 0x20 or ord(c) == 0x7F else c) for c in s
-    )
-    return f'"{body}"'
-
-
-def _key(name: str) -> str:
-    return name if _BARE_KEY.fullmatch(name) else _string(name)
-
-
-def _value(v: object) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v)  # 'nan', 'inf', '-inf', '1e+300' are all TOML
-    if isinstance(v, str):
-        return _string(v)
-    if isinstance(v, (dt.datetime, dt.date)):
-        return v.isoformat()
-    if isinstance(v, list):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(f"no TOML for {v!r}")
-
-
-def _is_table_array(v: object) -> bool:
-    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
-
-
-def dumps(doc: dict[str, Any]) -> str:
-    """TOML text of `doc`: top-level tables as [headers], arrays of tables as [[headers]], the rest inline."""
-    lines = [f"{_key(k)} = {_value(v)}" for k, v in doc.items() if not isinstance(v, dict)]
-    for name, table in doc.items():
-        if not isinstance(table, dict):
-            continue
-        lines.append(f"\n[{_key(name)}]")
-        lines += [f"{_key(k)} = {_value(v)}" for k, v in table.items() if not _is_table_array(v)]
-        for k, items in table.items():
-            if _is_table_array(items):
-                for item in items:
-                    lines.append(f"\n[[{_key(name)}.{_key(k)}]]")
-                    lines += [f"{_key(kk)} = {_value(vv)}" for kk, vv in item.items()]
-    return "\n".join(lines) + "\n"
-
-
-def _comparable(v: object) -> object:
-    """`v` with NaN replaced by a marker, so that parsed documents compare with ==."""
-    if isinstance(v, dict):
-        return {k: _comparable(x) for k, x in v.items()}
-    if isinstance(v, list):
-        return [_comparable(x) for x in v]
-    if isinstance(v, float) and math.isnan(v):
-        return "<nan>"
-    return v
-
-
-# --------------------------------------------------------------------------------------------
-# Paths in the document
-# --------------------------------------------------------------------------------------------
-
-
-def _walk(node: object, path: Path_ = ()) -> Iterator[tuple[Path_, object]]:
-    if path:
-        yield path, node
-    if isinstance(node, dict):
-        for k, v in node.items():
-            yield from _walk(v, (*path, k))
-    elif isinstance(node, list):
-        for i, v in enumerate(node):
-            yield from _walk(v, (*path, i))
-
-
-def dotted(path: Path_) -> str:
-    out = ""
-    for part in path:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else part)
-    return out
-
-
-def _parse_dotted(key: str) -> Path_ | None:
-    parts: list[str | int] = []
-    for m in re.finditer(r"(?:^|\.)([^.\[\]]+)|\[(\d+)\]", key):
-        parts.append(m.group(1) if m.group(1) is not None else int(m.group(2)))
-    return tuple(parts) if dotted(tuple(parts)) == key else None
-
-
-def _get(doc: object, path: Path_) -> object:
-    for part in path:
-        doc = doc[part]  # type: ignore[index]
-    return doc
-
-
-def resolves(doc: object, key: str) -> bool:
-    """Whether the dotted key (``jib.sections[1].I_y``) names a value in `doc`."""
-    path = _parse_dotted(key)
-    if not path:
-        return False
-    try:
-        _get(doc, path)
-    except (KeyError, IndexError, TypeError):
-        return False
-    return True
-
-
-def _norm(key: str) -> str:
-    return re.sub(r"\[\d+\]", "[]", key)
 
 
 @dataclass(frozen=True)
@@ -174,12 +54,12 @@ class Base:
     doc: dict[str, Any]
 
     @property
-    def all_paths(self) -> list[Path_]:
-        return [p for p, _ in _walk(self.doc)]
+    def all_paths(self) -> list[DocPath]:
+        return [p for p, _ in walk(self.doc)]
 
     @property
-    def numeric_paths(self) -> list[Path_]:
-        return [p for p, v in _walk(self.doc) if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    def numeric_paths(self) -> list[DocPath]:
+        return [p for p, v in walk(self.doc) if isinstance(v, (int, float)) and not isinstance(v, bool)]
 
     @property
     def tables(self) -> list[str]:
@@ -188,7 +68,7 @@ class Base:
 
 BASES = (Base(BASE_TEXT, BASE), Base(CYCLE_TEXT, CYCLE))
 _bases = st.sampled_from(BASES)
-ALL_PATHS: list[Path_] = [p for b in BASES for p in b.all_paths]
+ALL_PATHS: list[DocPath] = [p for b in BASES for p in b.all_paths]
 # Top-level arrays of segment tables (optional, each segment's keys below).
 SEGMENT_ARRAYS = ("hoisting", "luffing")
 # Documented keys absent from the reference file (the loader may name them when they are missing or misused).
@@ -209,7 +89,7 @@ EXTRA_KEYS = {
     "initial.slewing_angle_rad",
     "manoeuvre.slew_angle_rad",
 }
-KNOWN_KEYS = {_norm(dotted(p)) for p in ALL_PATHS} | EXTRA_KEYS
+KNOWN_KEYS = {norm_key(dotted(p)) for p in ALL_PATHS} | EXTRA_KEYS
 # Keys (and tables) the loader fills with a default when they are absent.
 OPTIONAL = {
     "meta.description",
@@ -312,17 +192,17 @@ class Mutation:
 
 def _written(kind: str, doc: dict[str, Any], target: str, must_reject: bool, keys: Collection[str] = ()) -> Mutation:
     text = dumps(doc)
-    assert _comparable(tomllib.loads(text)) == _comparable(doc), "the test's TOML writer is wrong"
+    assert comparable(tomllib.loads(text)) == comparable(doc), "the test's TOML writer is wrong"
     return Mutation(kind, text.encode("utf-8"), target, must_reject, frozenset(keys))
 
 
-def _delete(doc: dict[str, Any], path: Path_) -> None:
-    parent = _get(doc, path[:-1])
+def _delete(doc: dict[str, Any], path: DocPath) -> None:
+    parent = get_path(doc, path[:-1])
     del parent[path[-1]]  # type: ignore[union-attr]
 
 
-def _set(doc: dict[str, Any], path: Path_, value: object) -> None:
-    parent = _get(doc, path[:-1])
+def _set(doc: dict[str, Any], path: DocPath, value: object) -> None:
+    parent = get_path(doc, path[:-1])
     parent[path[-1]] = value  # type: ignore[index]
 
 
@@ -404,7 +284,7 @@ def mutate_wrong_type(data: st.DataObject) -> Mutation:
     base = data.draw(_bases, label="base")
     doc = copy.deepcopy(base.doc)
     path = data.draw(st.sampled_from(base.all_paths), label="path")
-    old = _get(doc, path)
+    old = get_path(doc, path)
     if isinstance(old, bool):  # a switch: 0 / 1 or "true" are not booleans
         choices = [st.integers(), st.floats(), _strings, _bad_lists, _tables, _dates]
     elif isinstance(old, int):
@@ -425,7 +305,7 @@ def mutate_non_physical(data: st.DataObject) -> Mutation:
     base = data.draw(_bases, label="base")
     doc = copy.deepcopy(base.doc)
     path = data.draw(st.sampled_from(base.numeric_paths), label="path")
-    old = _get(doc, path)
+    old = get_path(doc, path)
     target = dotted(path)
     if isinstance(old, int):  # counts: small ones, and absurd ones (a C int overflow, a huge mesh)
         count = data.draw(st.one_of(st.integers(-3, 50), st.sampled_from([10**6, 2**31, 2**63, 10**400])), label="n")
@@ -441,7 +321,7 @@ def mutate_non_physical(data: st.DataObject) -> Mutation:
         label="value",
     )
     _set(doc, path, value)
-    key = _norm(target)
+    key = norm_key(target)
     implausible = not abs(value) <= PLAUSIBLE[1] or (key in POSITIVE and 0 < value < PLAUSIBLE[0])  # NaN too
     out_of_range = (key in POSITIVE and value <= 0) or (key in NON_NEGATIVE and value < 0)
     must = implausible or out_of_range
@@ -595,7 +475,7 @@ def check_rejection(err: ProblemError, path: Path, m: Mutation) -> None:
         assert related, f"{m.kind} {m.target}: expected one of {sorted(m.keys)}, got {err}"
         return
     doc = tomllib.loads(m.data.decode("utf-8"))
-    findable = resolves(doc, err.key) or _norm(err.key) in KNOWN_KEYS or err.key.startswith((f"{m.target}[",))
+    findable = resolves(doc, err.key) or norm_key(err.key) in KNOWN_KEYS or err.key.startswith((f"{m.target}[",))
     assert findable, f"{m.kind} {m.target}: the error names a key that is neither in the file nor documented: {err}"
 
 
