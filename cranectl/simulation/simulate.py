@@ -26,8 +26,9 @@ from cranectl.model.contact import initial_mode as _initial_mode
 from cranectl.model.crane_model import CraneModel
 from cranectl.model.statics import StaticState
 from cranectl.problem.options import MAX_OUTPUT_SAMPLES, MAX_RK4_SUBSTEPS, METHODS, SimulationOptions
-from cranectl.simulation.compiled_model import FastModel, fast_model
+from cranectl.simulation.compiled_model import fast_model
 from cranectl.simulation.events import ContactWatch, first_crossing, watched_crossing
+from cranectl.simulation.grid_outputs import grid_outputs
 from cranectl.simulation.result import ContactEvent, SimulationResult
 from cranectl.simulation.stepper import Stepper
 
@@ -82,7 +83,9 @@ def simulate(
     wall0 = time.perf_counter()
     run.integrate(max(1, min(n_out, round(opts.chunk / dt))), progress)
     wall = time.perf_counter() - wall0 - stepper.build_s
-    return _result(run, model, fast, opts, t_end, wall, t_compile)
+    keep = run.i + 1
+    outputs = grid_outputs(fast.model, run.states[:keep], run.u_grid[:keep], p)
+    return _result(run, model, fast.compiled, outputs, opts, t_end, wall, t_compile)
 
 
 def _check_start(
@@ -222,17 +225,23 @@ class _Run:
 
 
 def _result(
-    run: _Run, model: CraneModel, fast: FastModel, opts: SimulationOptions, t_end: float, wall: float, t_compile: float
+    run: _Run,
+    model: CraneModel,
+    compiled: bool,
+    outputs: dict[str, np.ndarray],
+    opts: SimulationOptions,
+    t_end: float,
+    wall: float,
+    t_compile: float,
 ) -> SimulationResult:
-    """The result of a run, up to its last good sample."""
+    """The result of a run, up to its last good sample (`compiled`: the ODE ran as compiled C)."""
     stepper = run.watch.stepper
     keep = run.i + 1
-    x_out, t_out, u_out = run.states[:keep], run.t_grid[:keep], run.u_grid[:keep]
     return SimulationResult(
-        t=t_out,
-        states=x_out,
-        inputs=u_out,
-        outputs=_outputs(fast.model, x_out, u_out, run.watch.p),
+        t=run.t_grid[:keep],
+        states=run.states[:keep],
+        inputs=run.u_grid[:keep],
+        outputs=outputs,
         coordinate_names=model.coords.names,
         modes=run.modes[:keep],
         events=tuple(run.events),
@@ -250,7 +259,7 @@ def _result(
             "step": opts.step,
             "rtol": opts.rtol,
             "atol": opts.atol,
-            "compiled": stepper.rk4_compiled if opts.method == "rk4" else fast.compiled,
+            "compiled": stepper.rk4_compiled if opts.method == "rk4" else compiled,
             "compile_s": stepper.compile_s + t_compile,
         },
     )
@@ -261,27 +270,3 @@ def _failure(err: RuntimeError, t: float) -> tuple[str, str]:
     if "TOO_MUCH_WORK" in text or "too much work" in text.lower() or "mxstep" in text.lower():
         return "too many steps", f"the integrator needed too many steps after t = {t:.3f} s"
     return "solver error", f"the integrator failed after t = {t:.3f} s: {text.splitlines()[-1][:200]}"
-
-
-# Samples per evaluation of the outputs: building a map of 12,000 samples costs 0.25 s, one of 1,024 5 ms
-_OUTPUT_BLOCK = 1024
-
-
-def _outputs(model: CraneModel, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> dict[str, np.ndarray]:
-    k = x.shape[0]
-    block = min(k, _OUTPUT_BLOCK)
-    fn = model.outputs.map(block)
-    pad = -k % block  # the last block repeats the last sample
-    xs = np.vstack([x, np.repeat(x[-1:], pad, axis=0)]).T
-    us = np.vstack([u, np.repeat(u[-1:], pad, axis=0)]).T
-    parts = [fn(xs[:, i : i + block], us[:, i : i + block], p) for i in range(0, k + pad, block)]
-    out: dict[str, np.ndarray] = {}
-    for j, name in enumerate(model.outputs.name_out()):
-        arr = np.hstack([np.array(part[j]) for part in parts])[:, : k * model.outputs.size2_out(j)]
-        if name == "support_forces":
-            out[name] = arr.reshape(3, x.shape[0], -1).transpose(1, 0, 2)
-        elif arr.shape[0] == 1:
-            out[name] = arr.ravel()
-        else:
-            out[name] = arr.T
-    return out
