@@ -7,8 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cranectl.model.crane_model import CraneModel, build_model
+from cranectl.model.crane_model import CraneModel
 from cranectl.model.modal import JibModes, Section, jib_modes
+from cranectl.model.model_store import stored_model
 from cranectl.model.params import Structure, structure_of
 from cranectl.model.statics import StaticState, static_state
 from cranectl.problem.schema import Problem
@@ -56,8 +57,8 @@ def problem_modes(problem: Problem) -> JibModes:
 
 @functools.lru_cache(maxsize=16)
 def model_for(structure: Structure) -> CraneModel:
-    """The crane model of a structure, built once per process."""
-    return build_model(structure)
+    """The crane model of a structure, once per process: from the disk store (`stored_model`) or built there."""
+    return stored_model(structure)
 
 
 def build_crane(problem: Problem) -> Crane:
