@@ -10,21 +10,34 @@ from __future__ import annotations
 
 import io
 import multiprocessing
+import struct
+import zlib
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from matplotlib.mathtext import MathTextParser
 
 from cranectl.analysis.support_loads import foot_force_names, vertical_forces
 from cranectl.atomic import atomic_write_bytes
 from cranectl.simulation.result import SimulationResult
 
-__all__ = ["FIGURES", "PNG_COMPRESSION", "figure", "insensitivity_figure", "plot_figures", "save_png", "warm_up"]
+__all__ = [
+    "FIGURES",
+    "PNG_COMPRESSION",
+    "figure",
+    "insensitivity_figure",
+    "plot_figures",
+    "png_bytes",
+    "save_png",
+    "warm_up",
+]
 
 FIGURES: tuple[tuple[str, str], ...] = (
     ("fig08_drive", "Drive function of the slewing motion"),
@@ -326,16 +339,92 @@ def insensitivity_figure(
     return fig
 
 
-# zlib level of the PNG files: the same pixels as the default level 6 in about 60 % of its encoding time (fig09
-# of the reference run: 18 against 32 ms), for files 2-17 % larger (the nine figures: 0.98 against 0.88 MB)
+# zlib level of the PNG files: the same pixels as the default level 6 in about 60 % of its encoding time
 PNG_COMPRESSION = 3
+# Agg renderers by (width px, height px, dpi), shared by the figures this process saves (`save_png`): a renderer
+# keeps the metrics of the texts it measured, so that the tick labels of the next figure of that size hit them.
+_RENDERERS: dict[tuple[int, int, float], RendererAgg] = {}
+_MAX_RENDERERS = 6  # the figure set has four sizes; each renderer holds its image (4 MB for fig16)
+# One mathtext parser for all of them (matplotlib gives each renderer its own, whose cache the next misses), so
+# that the labels `warm_up` parsed are not parsed again.
+_MATHTEXT = MathTextParser("path")
+
+
+class _SharedCanvas(FigureCanvasAgg):
+    """An Agg canvas that draws on the process's renderer of its size instead of a new one of its own."""
+
+    def get_renderer(self) -> RendererAgg:
+        width, height = self.get_width_height(physical=True)
+        key = (width, height, float(self.figure.dpi))
+        renderer = _RENDERERS.get(key)
+        if renderer is None:
+            if len(_RENDERERS) >= _MAX_RENDERERS:
+                _RENDERERS.pop(next(iter(_RENDERERS)))
+            renderer = _RENDERERS[key] = RendererAgg(width, height, key[2])
+            renderer.mathtext_parser = _MATHTEXT
+        self.renderer = renderer
+        self._lastKey = key  # what FigureCanvasAgg compares to reuse its renderer
+        return renderer
+
+
+def _draw_shared(fig: Figure, dpi: float) -> np.ndarray:
+    """The figure drawn at `dpi` on the shared renderer of its size: its RGBA pixels (a view of the renderer's
+    buffer, valid until the next figure of that size is drawn), rows top to bottom."""
+    own = fig.canvas
+    canvas = _SharedCanvas(fig)
+    try:
+        # savefig sets the dpi, the face colour and the edge colour for the draw, and restores them
+        fig.savefig(_NullSink(), format="raw", dpi=dpi)
+    finally:
+        fig.set_canvas(own)
+    return np.asarray(canvas.renderer.buffer_rgba())
+
+
+class _NullSink(io.RawIOBase):
+    """A file that drops what is written: the pixels are read from the renderer instead."""
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, data: object) -> int:
+        return memoryview(data).nbytes  # type: ignore[arg-type]
+
+
+def _png_chunk(kind: bytes, data: bytes) -> bytes:
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+
+def png_bytes(rgba: np.ndarray, dpi: float, level: int = PNG_COMPRESSION) -> bytes:
+    """A PNG file of 8-bit RGBA pixels (rows top to bottom): RGB where every pixel is opaque, unfiltered rows.
+
+    Pillow (matplotlib's encoder) tries five filters on every row, which took two thirds of its encoding time;
+    a figure's flat areas and anti-aliased lines compress as well unfiltered (the nine figures 0.89 against
+    0.98 MB at zlib level 3) in a third of the time (63 against 206 ms). The chunks matplotlib writes are kept:
+    the resolution (pHYs) and the software (tEXt).
+    """
+    rgba = np.asarray(rgba, dtype=np.uint8)
+    opaque = bool((rgba[..., 3] == 255).all())
+    pixels = rgba[..., :3] if opaque else rgba
+    height, width, channels = pixels.shape
+    rows = np.zeros((height, 1 + width * channels), dtype=np.uint8)  # a 0 first in each row: filter "none"
+    rows[:, 1:] = pixels.reshape(height, width * channels)
+    per_metre = int(dpi / 0.0254 + 0.5)
+    software = f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
+    return b"".join(
+        (
+            b"\x89PNG\r\n\x1a\n",
+            _png_chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2 if opaque else 6, 0, 0, 0)),
+            _png_chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),
+            _png_chunk(b"tEXt", b"Software\0" + software.encode("latin-1")),
+            _png_chunk(b"IDAT", zlib.compress(rows, level)),
+            _png_chunk(b"IEND", b""),
+        )
+    )
 
 
 def save_png(fig: Figure, path: Path, dpi: int = 120) -> Path:
     """Write a figure as PNG, atomically (a crash leaves no half-written file)."""
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=dpi, pil_kwargs={"compress_level": PNG_COMPRESSION})
-    atomic_write_bytes(Path(path), buffer.getvalue())
+    atomic_write_bytes(Path(path), png_bytes(_draw_shared(fig, dpi), dpi))
     return Path(path)
 
 
@@ -348,7 +437,7 @@ def warm_up() -> None:
     ax.set_ylabel(r"$\eta_s$ (-)")
     ax.legend(fontsize="small")
     fig.suptitle("warm-up")
-    fig.savefig(io.BytesIO(), format="png", dpi=40, pil_kwargs={"compress_level": PNG_COMPRESSION})
+    png_bytes(_draw_shared(fig, 40), 40)
 
 
 def plot_figures(

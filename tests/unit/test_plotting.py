@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import struct
 import sys
 from pathlib import Path
@@ -9,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
+from PIL import Image
 
-from cranectl.analysis.plotting import FIGURES, figure, plot_figures
+from cranectl.analysis.plotting import FIGURES, figure, plot_figures, png_bytes, save_png
 from cranectl.model.contact import AIR
 from cranectl.model.crane_model import CoordinateLayout
 from cranectl.simulation.result import SimulationResult
@@ -205,3 +207,33 @@ def test_forked_workers_write_the_same_files(tmp_path: Path, three: dict[str, Si
     for a, b in zip(serial, forked, strict=True):
         assert a.read_bytes() == b.read_bytes(), a.name
     assert (tmp_path / "forked" / "fig16_support_forces.png").stat().st_mode & 0o777 == 0o644
+
+
+def _pixels(data: bytes) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(data)).convert("RGBA"))
+
+
+def test_png_bytes_decode_to_the_pixels() -> None:
+    rng = np.random.default_rng(7)
+    rgba = rng.integers(0, 256, size=(37, 53, 4), dtype=np.uint8)
+    opaque = rgba.copy()
+    opaque[..., 3] = 255
+    for pixels, mode in ((rgba, "RGBA"), (opaque, "RGB")):  # RGB where every pixel is opaque
+        data = png_bytes(pixels, 120)
+        image = Image.open(io.BytesIO(data))
+        assert image.mode == mode and image.size == (53, 37)
+        assert image.info["dpi"] == pytest.approx((120, 120), abs=0.02)  # whole pixels per metre, as Pillow
+        np.testing.assert_array_equal(_pixels(data), pixels)
+
+
+def test_figures_on_shared_renderers_have_matplotlibs_own_pixels(
+    tmp_path: Path, three: dict[str, SimulationResult]
+) -> None:
+    # drawn in turn on the renderer shared by figures of one size: none keeps anything of the one before
+    stems = ["fig09_eta", "fig13_chassis_z", "fig09_eta", "fig10_load_path"]
+    for k, stem in enumerate(stems):
+        fig = figure(stem, dict(list(three.items())[: 1 + k % 3]))
+        path = save_png(fig, tmp_path / f"{k}.png", dpi=60)
+        own = io.BytesIO()
+        fig.savefig(own, format="png", dpi=60)  # a canvas and renderer of its own, Pillow's encoder
+        np.testing.assert_array_equal(_pixels(path.read_bytes()), _pixels(own.getvalue()), err_msg=stem)
