@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import multiprocessing
+import os
 import struct
 import zlib
 from collections.abc import Callable, Mapping, Sequence
@@ -22,7 +23,6 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.mathtext import MathTextParser
 
 from cranectl.analysis.support_loads import foot_force_names, vertical_forces
 from cranectl.atomic import atomic_write_bytes
@@ -345,9 +345,11 @@ PNG_COMPRESSION = 3
 # keeps the metrics of the texts it measured, so that the tick labels of the next figure of that size hit them.
 _RENDERERS: dict[tuple[int, int, float], RendererAgg] = {}
 _MAX_RENDERERS = 6  # the figure set has four sizes; each renderer holds its image (4 MB for fig16)
-# One mathtext parser for all of them (matplotlib gives each renderer its own, whose cache the next misses), so
-# that the labels `warm_up` parsed are not parsed again.
-_MATHTEXT = MathTextParser("path")
+# A forked process starts without them: each renderer's mathtext parser keeps the fonts of the texts it parsed,
+# whose file offsets the forked processes would share (matplotlib reopens its fonts after a fork for that reason;
+# two workers reading glyphs through one offset failed with "FT_Load_Glyph ... too many hints").
+if hasattr(os, "register_at_fork"):  # POSIX
+    os.register_at_fork(after_in_child=_RENDERERS.clear)
 
 
 class _SharedCanvas(FigureCanvasAgg):
@@ -361,7 +363,6 @@ class _SharedCanvas(FigureCanvasAgg):
             if len(_RENDERERS) >= _MAX_RENDERERS:
                 _RENDERERS.pop(next(iter(_RENDERERS)))
             renderer = _RENDERERS[key] = RendererAgg(width, height, key[2])
-            renderer.mathtext_parser = _MATHTEXT
         self.renderer = renderer
         self._lastKey = key  # what FigureCanvasAgg compares to reuse its renderer
         return renderer
