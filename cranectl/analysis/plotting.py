@@ -400,15 +400,17 @@ def png_bytes(rgba: np.ndarray, dpi: float, level: int = PNG_COMPRESSION) -> byt
 
     Pillow (matplotlib's encoder) tries five filters on every row, which took two thirds of its encoding time;
     a figure's flat areas and anti-aliased lines compress as well unfiltered (the nine figures 0.89 against
-    0.98 MB at zlib level 3) in a third of the time (63 against 206 ms). The chunks matplotlib writes are kept:
-    the resolution (pHYs) and the software (tEXt).
+    0.98 MB at zlib level 3) in about a third of the time (72 against 206 ms of CPU). The chunks matplotlib
+    writes are kept: the resolution (pHYs) and the software (tEXt).
     """
     rgba = np.asarray(rgba, dtype=np.uint8)
     opaque = bool((rgba[..., 3] == 255).all())
     pixels = rgba[..., :3] if opaque else rgba
     height, width, channels = pixels.shape
     rows = np.zeros((height, 1 + width * channels), dtype=np.uint8)  # a 0 first in each row: filter "none"
-    rows[:, 1:] = pixels.reshape(height, width * channels)
+    into = rows[:, 1:].reshape(height, width, channels)
+    for c in range(channels):  # channel by channel: six times faster than numpy's copy of 3 of 4 bytes
+        into[..., c] = pixels[..., c]
     per_metre = int(dpi / 0.0254 + 0.5)
     software = f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
     return b"".join(
