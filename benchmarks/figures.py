@@ -1,9 +1,11 @@
 """CPU and wall time of drawing the figure set of ``cranectl simulate`` (nine PNGs, 120 dpi) for the reference run.
 
 The reference problem is simulated once in this process (default options, 12,001 samples), matplotlib is warmed
-up as the command's figure process does (`cranectl.analysis.plotting.warm_up`), and then the nine figures are
-drawn ``--repeats`` times into a temporary directory, in this process (``workers=1``) and on two forked processes
-(``workers=2``, as the command draws them). The script prints the median, fastest and slowest wall time and the
+up and the figures' axes are built ahead as the command's figure process does while the command integrates
+(`cranectl.analysis.plotting.warm_up`, `prepare_figures`; ``--cold``: not built ahead, as when the results come
+first), and then the nine figures are drawn ``--repeats`` times into a temporary directory, each time by a
+process forked from this one: in it (``workers=1``) and on two processes it forks (``workers=2``, as the command
+draws them). The script prints the median, fastest and slowest wall time and the
 median CPU time (user + system, of this process and of the forked workers) of each, and the load average: on a
 shared machine, compare medians of runs taken together only. ``--per-figure`` adds the median time of each
 figure in this process, split into building it and ``savefig``; ``--keep DIR`` keeps the PNGs of the last repeat
@@ -125,7 +127,7 @@ def per_figure(results: dict[str, SimulationResult], out: Path, repeats: int) ->
         print(f"  {stem:22s} build {1e3 * build:6.1f} ms, savefig {1e3 * save:6.1f} ms, {size / 1e3:6.1f} kB")
 
 
-def against(other: Path, repeats: int) -> None:
+def against(other: Path, repeats: int, cold: bool) -> None:
     """This checkout's cranectl and `other`'s, each run by this script in a fresh process, in turn."""
     here = Path(cranectl.__file__).resolve().parents[1]
     times: dict[Path, dict[str, list[list[float]]]] = {here: {}, other: {}}
@@ -136,6 +138,7 @@ def against(other: Path, repeats: int) -> None:
                 "PYTHONPATH": os.pathsep.join(p for p in (str(source), os.environ.get("PYTHONPATH")) if p),
             }
             cmd = [sys.executable, str(Path(__file__).resolve()), "--repeats", "1", "--json"]
+            cmd += ["--cold"] if cold else []
             proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
             if proc.returncode != 0:
                 raise SystemExit(f"{source}: {proc.stderr}")
@@ -187,20 +190,28 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--compare", type=Path, metavar="DIR", help="compare the PNGs pixel by pixel with DIR's")
     parser.add_argument("--profile", type=int, metavar="N", default=0, help="print the N costliest functions")
     parser.add_argument("--against", type=Path, metavar="DIR", help="time DIR's cranectl in turn with this one")
+    parser.add_argument(
+        "--cold", action="store_true", help="no figures prepared ahead (as when the results come before they are)"
+    )
     parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)  # one line for --against
     args = parser.parse_args(argv)
     if args.against is not None:
         print(f"load average before: {_load()}")
-        against(args.against, args.repeats)
+        against(args.against, args.repeats, args.cold)
         print(f"load average after: {_load()}")
         return
     results = reference_results(args.results)
     n = next(iter(results.values())).t.size
-    from cranectl.analysis.plotting import warm_up
+    from cranectl.analysis import plotting
 
-    warm_up()
+    plotting.warm_up()
+    prepare = getattr(plotting, "prepare_figures", None)  # absent in versions before it (--against)
+    start = time.process_time()
+    prepared = prepare() if prepare is not None and not args.cold else 0
+    ahead = time.process_time() - start
     if not args.json:
         print(f"python {sys.version.split()[0]}; {len(results)} result(s) of {n} samples; {os.cpu_count()} CPUs")
+        print(f"figures prepared ahead: {prepared} ({ahead:.3f} s of CPU before the timed drawings)")
         print(f"load average before: {_load()}")
     with tempfile.TemporaryDirectory() as tmp:
         out = args.keep if args.keep is not None else Path(tmp) / "figures"

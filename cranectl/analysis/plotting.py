@@ -8,6 +8,7 @@ vertical line.
 
 from __future__ import annotations
 
+import gc
 import io
 import multiprocessing
 import os
@@ -77,10 +78,33 @@ def _output(result: SimulationResult, name: str) -> np.ndarray:
 _MARGINS = {"left": 0.95, "right": 0.2, "bottom": 0.6, "top": 0.55, "wspace": 0.95, "hspace": 0.45}
 
 
+# Grids of the figures (rows, columns, size in inches): one place for the builders and `prepare_figures`
+_TIME_GRID = (1, 1, (8.0, 4.5))
+_DRIVE_GRID = (2, 1, (8.0, 6.0))
+_PATH_GRID = (1, 2, (11.0, 5.2))
+
+
+def _support_grid(n_feet: int) -> tuple[int, int, tuple[float, float]]:
+    cols = 2 if n_feet > 1 else 1
+    rows = -(-n_feet // cols)
+    return rows, cols, (11.0, 2.9 * rows + 0.9)
+
+
+# Empty figures built ahead by `prepare_figures`, by (rows, columns, size, titled); `_new_figure` takes them.
+_PREPARED: dict[tuple[int, int, tuple[float, float], bool], list[tuple[Figure, list]]] = {}
+# Tick objects made ahead per axis: the reference set draws 9.1 on average; matplotlib makes more where needed.
+_TICKS_AHEAD = 9
+
+
 def _new_figure(
     rows: int = 1, cols: int = 1, size: tuple[float, float] = (8.0, 4.5), *, titled: bool = False
 ) -> tuple[Figure, list]:
-    """A figure with a grid of axes; `titled` leaves room for a title above each panel."""
+    """A figure with a grid of axes (one prepared ahead where there is); `titled` leaves room for panel titles."""
+    prepared = _PREPARED.get((rows, cols, size, titled))
+    return prepared.pop() if prepared else _build_figure(rows, cols, size, titled)
+
+
+def _build_figure(rows: int, cols: int, size: tuple[float, float], titled: bool) -> tuple[Figure, list]:
     fig = Figure(figsize=size)
     FigureCanvasAgg(fig)
     width, height = size
@@ -125,7 +149,7 @@ def _time_plot(
     signal: Callable[[SimulationResult], np.ndarray],
     reference: float | None = None,
 ) -> Figure:
-    fig, (ax,) = _new_figure()
+    fig, (ax,) = _new_figure(*_TIME_GRID)
     if reference is not None:
         ax.axhline(reference, color="0.6", linewidth=0.8, zorder=1)
     for i, (key, r) in enumerate(results.items()):
@@ -148,7 +172,7 @@ def _drive(results: Mapping[str, SimulationResult]) -> Figure:
     moving = [d for d in _OTHER_DRIVES if any(np.ptp(r.inputs[:, d[0]]) > 0 for r in results.values())]
     if moving:
         return _drives(results, moving)
-    fig, (ax_angle, ax_rate) = _new_figure(2, 1, size=(8.0, 6.0))
+    fig, (ax_angle, ax_rate) = _new_figure(*_DRIVE_GRID)
     ax_rate.sharex(ax_angle)
     for i, (key, r) in enumerate(results.items()):
         ax_angle.plot(r.t, np.degrees(r.inputs[:, 0]), label=key, **_style(i))
@@ -184,7 +208,7 @@ def _drives(results: Mapping[str, SimulationResult], moving: list) -> Figure:
 
 def _path(results: Mapping[str, SimulationResult], name: str, output: str, point: str) -> Figure:
     """Horizontal path y(x) of a point: whole run left, final stage t >= T magnified right."""
-    fig, (ax_all, ax_end) = _new_figure(1, 2, size=(11.0, 5.2), titled=True)
+    fig, (ax_all, ax_end) = _new_figure(*_PATH_GRID, titled=True)
     first = next(iter(results.values()))
     first_xy = _output(first, output)[:, :2]
     # The magnified panel is in mm about the mean final position of the first result, so that
@@ -240,9 +264,7 @@ def _support_forces(results: Mapping[str, SimulationResult]) -> Figure:
     first = vertical_forces(next(iter(results.values())))
     n_feet = first.shape[1]
     names = foot_force_names(n_feet)
-    cols = 2 if n_feet > 1 else 1
-    rows = -(-n_feet // cols)
-    fig, axes = _new_figure(rows, cols, size=(11.0, 2.9 * rows + 0.9), titled=True)
+    fig, axes = _new_figure(*_support_grid(n_feet), titled=True)
     for ax in axes[n_feet:]:
         fig.delaxes(ax)
     for i, ax in enumerate(axes[:n_feet]):
@@ -443,6 +465,40 @@ def warm_up() -> None:
     png_bytes(_draw_shared(fig, 40), 40)
 
 
+def prepare_figures(stop: Callable[[], bool] | None = None, n_feet: int = 4) -> int:
+    """Build the empty figures of the set's usual grids with their axes' tick objects ahead, e.g. in a process
+    that waits for its results: the figures built afterwards, here or in a process forked from here, take them
+    (the same pixels), so that a third of the work is done before the results are there.
+
+    Parameters
+    ----------
+    stop : called before each figure; once it returns True, no more are prepared (e.g. the results are there)
+    n_feet : outrigger feet of the crane (figure 16 has a panel for each)
+
+    Returns
+    -------
+    int
+        The figures prepared.
+    """
+    grids = [(*_support_grid(n_feet), True), (*_PATH_GRID, True), (*_PATH_GRID, True), (*_DRIVE_GRID, False)]
+    grids += [(*_TIME_GRID, False)] * (len(FIGURES) - len(_HEAVY))  # the others are time plots
+    wanted: dict[tuple[int, int, tuple[float, float], bool], int] = {}
+    done = 0
+    for key in grids:  # the order `plot_figures` hands them out: the heaviest first
+        wanted[key] = wanted.get(key, 0) + 1
+        if len(_PREPARED.get(key, [])) >= wanted[key]:
+            continue  # prepared before and not used yet
+        if stop is not None and stop():
+            break
+        fig, axes = _build_figure(*key)
+        for ax in axes:  # made now, in the draw they are only moved and labelled (about 1 ms each)
+            ax.xaxis.get_major_ticks(_TICKS_AHEAD)
+            ax.yaxis.get_major_ticks(_TICKS_AHEAD)
+        _PREPARED.setdefault(key, []).append((fig, axes))
+        done += 1
+    return done
+
+
 def plot_figures(
     results: Mapping[str, SimulationResult],
     out_dir: Path,
@@ -496,11 +552,17 @@ def _plot_forked(
     global _FORKED
     order = sorted(names, key=lambda stem: _HEAVY.index(stem) if stem in _HEAVY else len(_HEAVY))
     _FORKED = results
+    # The workers collect no garbage (they end after a few figures; 1 MB more each) and this process's objects
+    # are frozen out of collections meanwhile: a collection in a worker went through all the objects it inherited,
+    # copying their pages (two workers: 1.10 against 1.23 s of CPU, 0.60 against 0.66 s of wall).
+    gc.freeze()
     try:
         context = multiprocessing.get_context("fork")
-        with ProcessPoolExecutor(max_workers=min(workers, len(names)), mp_context=context) as pool:
+        pool = ProcessPoolExecutor(min(workers, len(names)), mp_context=context, initializer=gc.disable)
+        with pool:
             paths = pool.map(_draw_forked, order, [out_dir] * len(order), [dpi] * len(order))
             done = dict(zip(order, paths, strict=True))
     finally:
+        gc.unfreeze()
         _FORKED = {}
     return [done[stem] for stem in names]

@@ -2,7 +2,8 @@
 
 A command that writes figures spends a third of a second importing matplotlib and loading its fonts and mathtext
 parser, and the run before (model, integration) keeps one CPU busy. A process forked at the start of the
-command does that import on another CPU during the run; when the results are there, they are sent to it and it
+command does that import on another CPU during the run, and then builds the usual figures' empty axes until the
+results are there (`cranectl.analysis.plotting.prepare_figures`); then they are sent to it and it
 draws the figures (`cranectl.cli.simulate.plot_figures`, itself on two forked processes) while the command writes
 its other files. The command itself never imports matplotlib. Where the platform cannot fork, the figures are
 drawn in the command's own process, as before.
@@ -34,17 +35,19 @@ def _plain(result: SimulationResult) -> dict[str, object]:
     return {**fields, "outputs": dict(result.outputs), "meta": dict(result.meta)}
 
 
-def _warm_up() -> None:
-    from cranectl.analysis.plotting import warm_up
+def _warm_up(asked: Callable[[], bool]) -> None:
+    """Load matplotlib and build the usual figures' axes ahead, until `asked()` (the results are there)."""
+    from cranectl.analysis.plotting import prepare_figures, warm_up
 
     warm_up()
+    prepare_figures(stop=asked)
 
 
 def _serve(conn: Any, plot: Callable[[], PlotFunction]) -> None:
     """The drawing process: import and warm up, draw once asked, send back the paths or the exception."""
     failure: BaseException | None = None
     try:
-        _warm_up()
+        _warm_up(conn.poll)
     except KeyboardInterrupt:
         return
     except BaseException as exc:  # e.g. matplotlib missing: the command hears of it when it asks for figures

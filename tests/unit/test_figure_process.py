@@ -73,23 +73,28 @@ def test_disabled_draws_nothing(tmp_path: Path) -> None:
     assert figures._process is None
 
 
-def test_warm_up_changes_no_pixel(tmp_path: Path) -> None:
-    # in fresh processes: a figure drawn after `warm_up` has the bytes of one drawn cold
+def test_warm_up_and_prepared_figures_change_no_pixel(tmp_path: Path) -> None:
+    # in fresh processes: figures drawn after `warm_up`, and on the axes `prepare_figures` built ahead (in this
+    # process and in forked workers), have the bytes of those drawn cold
     script = (
         f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); from pathlib import Path; "
         "from cranectl.analysis import plotting; from test_plotting import synthetic_result; "
-        "sys.argv[2] == 'warm' and plotting.warm_up(); "
-        "plotting.plot_figures({'run': synthetic_result(0.3)}, Path(sys.argv[1]), dpi=60, stems=['fig10_load_path'])"
+        "mode = sys.argv[2]; mode != 'cold' and plotting.warm_up(); "
+        "assert plotting.prepare_figures() == 9 if mode.startswith('prepared') else True; "
+        "plotting.plot_figures({'a': synthetic_result(0.3), 'b': synthetic_result(0.1, slew_end=16.0)}, "
+        "Path(sys.argv[1]), dpi=60, workers=2 if mode == 'prepared, forked' else 1)"
     )
-    for mode in ("cold", "warm"):
+    modes = ("cold", "warm", "prepared", "prepared, forked")
+    for mode in modes:
         subprocess.run([sys.executable, "-c", script, str(tmp_path / mode), mode], check=True, timeout=300)
-    cold, warm = (tmp_path / mode / "fig10_load_path.png" for mode in ("cold", "warm"))
-    assert cold.read_bytes() == warm.read_bytes()
+    for stem in [path.name for path in (tmp_path / "cold").iterdir()]:
+        cold = (tmp_path / "cold" / stem).read_bytes()
+        assert all((tmp_path / mode / stem).read_bytes() == cold for mode in modes), stem
 
 
 def test_draw_does_not_wait_for_a_process_still_warming_up(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # the results (megabytes) are sent while the command writes its other files, not once the process reads them
-    monkeypatch.setattr(figure_process, "_warm_up", lambda: time.sleep(3.0))
+    monkeypatch.setattr(figure_process, "_warm_up", lambda asked: time.sleep(3.0))
     results = {"run": synthetic_result(0.01, t_end=400.0)}  # 20,001 samples: more than a pipe holds
     with FigureProcess(lambda: _two) as figures:
         start = time.perf_counter()
@@ -99,7 +104,7 @@ def test_draw_does_not_wait_for_a_process_still_warming_up(tmp_path: Path, monke
 
 
 def test_a_failed_warm_up_is_raised_by_wait(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    def no_matplotlib() -> None:
+    def no_matplotlib(asked: object) -> None:
         raise ImportError("No module named 'matplotlib'")
 
     monkeypatch.setattr(figure_process, "_warm_up", no_matplotlib)

@@ -12,7 +12,7 @@ import pytest
 from matplotlib.figure import Figure
 from PIL import Image
 
-from cranectl.analysis.plotting import FIGURES, figure, plot_figures, png_bytes, save_png
+from cranectl.analysis.plotting import FIGURES, figure, plot_figures, png_bytes, prepare_figures, save_png
 from cranectl.model.contact import AIR
 from cranectl.model.crane_model import CoordinateLayout
 from cranectl.simulation.result import SimulationResult
@@ -237,3 +237,19 @@ def test_figures_on_shared_renderers_have_matplotlibs_own_pixels(
         own = io.BytesIO()
         fig.savefig(own, format="png", dpi=60)  # a canvas and renderer of its own, Pillow's encoder
         np.testing.assert_array_equal(_pixels(path.read_bytes()), _pixels(own.getvalue()), err_msg=stem)
+
+
+def test_prepared_figures_are_taken_and_preparing_stops_when_asked(three: dict[str, SimulationResult]) -> None:
+    asked = iter([False, False, True])
+    assert prepare_figures(stop=lambda: next(asked)) == 2  # figure 16's grid and a path figure's, then asked
+    assert prepare_figures() == 7  # the rest of the set: the two made before are still there
+    assert prepare_figures() == 0
+    fig = figure("fig16_support_forces", three)
+    # built ahead: the tick objects are there before any draw (a new axis has made one)
+    assert all(len(ax.xaxis.majorTicks) >= 9 and len(ax.yaxis.majorTicks) >= 9 for ax in fig.axes)
+    assert prepare_figures() == 1  # taken: only that one is made again
+    for stem, _ in FIGURES:  # the set takes the others
+        figure(stem, three)
+    assert prepare_figures() == 9
+    for stem, _ in FIGURES:  # none left for the other tests
+        figure(stem, three)
