@@ -8,6 +8,7 @@ vertical line.
 
 from __future__ import annotations
 
+import functools
 import gc
 import io
 import multiprocessing
@@ -29,16 +30,8 @@ from cranectl.analysis.support_loads import foot_force_names, vertical_forces
 from cranectl.atomic import atomic_write_bytes
 from cranectl.simulation.result import SimulationResult
 
-__all__ = [
-    "FIGURES",
-    "PNG_COMPRESSION",
-    "figure",
-    "insensitivity_figure",
-    "plot_figures",
-    "png_bytes",
-    "save_png",
-    "warm_up",
-]
+__all__ = ["FIGURES", "PNG_COMPRESSION", "figure", "insensitivity_figure", "plot_figures", "png_bytes"]
+__all__ += ["prepare_figures", "save_png", "warm_up"]
 
 FIGURES: tuple[tuple[str, str], ...] = (
     ("fig08_drive", "Drive function of the slewing motion"),
@@ -77,7 +70,6 @@ def _output(result: SimulationResult, name: str) -> np.ndarray:
 # a figure on an extra draw before the real one and took most of the time of writing the figures.
 _MARGINS = {"left": 0.95, "right": 0.2, "bottom": 0.6, "top": 0.55, "wspace": 0.95, "hspace": 0.45}
 
-
 # Grids of the figures (rows, columns, size in inches): one place for the builders and `prepare_figures`
 _TIME_GRID = (1, 1, (8.0, 4.5))
 _DRIVE_GRID = (2, 1, (8.0, 6.0))
@@ -90,9 +82,9 @@ def _support_grid(n_feet: int) -> tuple[int, int, tuple[float, float]]:
     return rows, cols, (11.0, 2.9 * rows + 0.9)
 
 
-# Empty figures built ahead by `prepare_figures`, by (rows, columns, size, titled); `_new_figure` takes them.
+# Empty figures built ahead by `prepare_figures`, by (rows, columns, size, titled), with _TICKS_AHEAD tick objects
+# on each axis (the reference set draws 9.1 on average; matplotlib makes more where needed)
 _PREPARED: dict[tuple[int, int, tuple[float, float], bool], list[tuple[Figure, list]]] = {}
-# Tick objects made ahead per axis: the reference set draws 9.1 on average; matplotlib makes more where needed.
 _TICKS_AHEAD = 9
 
 
@@ -127,10 +119,8 @@ def _build_figure(rows: int, cols: int, size: tuple[float, float], titled: bool)
 def _mark_slew_end(ax: Axes, results: Mapping[str, SimulationResult]) -> None:
     ends = sorted({float(r.slew_end) for r in results.values() if np.isfinite(r.slew_end)})
     for i, t_end in enumerate(ends):
-        label = None
-        if i == 0:
-            label = f"end of slew T = {t_end:g} s" if len(ends) == 1 else "end of slew T"
-        ax.axvline(t_end, label=label, **_T_LINE)
+        label = f"end of slew T = {t_end:g} s" if len(ends) == 1 else "end of slew T"
+        ax.axvline(t_end, label=label if i == 0 else None, **_T_LINE)
 
 
 def _time_axes(ax: Axes, ylabel: str) -> None:
@@ -142,13 +132,11 @@ def _time_axes(ax: Axes, ylabel: str) -> None:
     ax.ticklabel_format(axis="y", useOffset=False)
 
 
-def _time_plot(
-    results: Mapping[str, SimulationResult],
-    name: str,
-    ylabel: str,
-    signal: Callable[[SimulationResult], np.ndarray],
-    reference: float | None = None,
-) -> Figure:
+_TimePlot = tuple[str, Callable[[SimulationResult], np.ndarray], float | None]  # y label, signal, reference line
+
+
+def _time_plot(results: Mapping[str, SimulationResult], name: str, plot: _TimePlot) -> Figure:
+    ylabel, signal, reference = plot
     fig, (ax,) = _new_figure(*_TIME_GRID)
     if reference is not None:
         ax.axhline(reference, color="0.6", linewidth=0.8, zorder=1)
@@ -279,51 +267,29 @@ def _support_forces(results: Mapping[str, SimulationResult]) -> Figure:
     return fig
 
 
-_BUILDERS: dict[str, Callable[[Mapping[str, SimulationResult]], Figure]] = {
-    "fig08_drive": _drive,
-    "fig09_eta": lambda rs: _time_plot(
-        rs, "fig09_eta", r"$\eta = S\,/\,(m_L\,g)$ (-)", lambda r: _output(r, "eta"), reference=1.0
-    ),
-    "fig10_load_path": lambda rs: _path(rs, "fig10_load_path", "load", "load"),
-    "fig11_tip_path": lambda rs: _path(rs, "fig11_tip_path", "tip", "tip G"),
-    "fig12_eta_s": lambda rs: _time_plot(
-        rs,
-        "fig12_eta_s",
-        r"$\eta_s = S_s^d\,/\,S_s^s$ (-)",
-        lambda r: _output(r, "eta_s"),
-        reference=1.0,
-    ),
-    "fig13_chassis_z": lambda rs: _time_plot(
-        rs, "fig13_chassis_z", r"chassis $z_{01}(t) - z_{01}(0)$ (mm)", _chassis_z
-    ),
-    "fig14_chassis_y": lambda rs: _time_plot(
-        rs,
-        "fig14_chassis_y",
-        r"chassis $y_{01}$ (mm)",
-        lambda r: _output(r, "chassis_position")[:, 1] * 1e3,
-    ),
-    "fig15_chassis_rx": lambda rs: _time_plot(
-        rs,
-        "fig15_chassis_rx",
+_TIME_PLOTS: dict[str, _TimePlot] = {
+    "fig09_eta": (r"$\eta = S\,/\,(m_L\,g)$ (-)", lambda r: _output(r, "eta"), 1.0),
+    "fig12_eta_s": (r"$\eta_s = S_s^d\,/\,S_s^s$ (-)", lambda r: _output(r, "eta_s"), 1.0),
+    "fig13_chassis_z": (r"chassis $z_{01}(t) - z_{01}(0)$ (mm)", _chassis_z, None),
+    "fig14_chassis_y": (r"chassis $y_{01}$ (mm)", lambda r: _output(r, "chassis_position")[:, 1] * 1e3, None),
+    "fig15_chassis_rx": (
         r"chassis rotation $\varphi_{x1}$ about 0X (mrad)",
         lambda r: _output(r, "chassis_angles")[:, 0] * 1e3,
+        None,
     ),
+}
+_BUILDERS: dict[str, Callable[[Mapping[str, SimulationResult]], Figure]] = {
+    "fig08_drive": _drive,
+    "fig10_load_path": lambda rs: _path(rs, "fig10_load_path", "load", "load"),
+    "fig11_tip_path": lambda rs: _path(rs, "fig11_tip_path", "tip", "tip G"),
     "fig16_support_forces": _support_forces,
+    **{stem: functools.partial(_time_plot, name=stem, plot=plot) for stem, plot in _TIME_PLOTS.items()},
 }
 
 
 def figure(name: str, results: Mapping[str, SimulationResult]) -> Figure:
-    """One figure of `FIGURES` for the given results (label -> result), e.g. for a notebook.
-
-    Parameters
-    ----------
-    name : a file stem of `FIGURES`, e.g. "fig09_eta"
-    results : label -> result; the first is drawn emphasised
-
-    Returns
-    -------
-    Figure
-    """
+    """One figure of `FIGURES` (its file stem `name`, e.g. "fig09_eta") for the given results (label -> result;
+    the first is drawn emphasised), e.g. for a notebook."""
     if name not in _BUILDERS:
         raise ValueError(f"unknown figure {name!r}; known: {', '.join(stem for stem, _ in FIGURES)}")
     if not results:
@@ -361,15 +327,13 @@ def insensitivity_figure(
     return fig
 
 
-# zlib level of the PNG files: the same pixels as the default level 6 in about 60 % of its encoding time
-PNG_COMPRESSION = 3
+PNG_COMPRESSION = 3  # zlib level of the PNG files: the same pixels as level 6 in about 60 % of the time
 # Agg renderers by (width px, height px, dpi), shared by the figures this process saves (`save_png`): a renderer
 # keeps the metrics of the texts it measured, so that the tick labels of the next figure of that size hit them.
 _RENDERERS: dict[tuple[int, int, float], RendererAgg] = {}
 _MAX_RENDERERS = 6  # the figure set has four sizes; each renderer holds its image (4 MB for fig16)
-# A forked process starts without them: each renderer's mathtext parser keeps the fonts of the texts it parsed,
-# whose file offsets the forked processes would share (matplotlib reopens its fonts after a fork for that reason;
-# two workers reading glyphs through one offset failed with "FT_Load_Glyph ... too many hints").
+# A forked process starts without them: their mathtext parsers keep the fonts of their texts, whose file offset
+# forked processes would share (two workers reading glyphs through it failed: "FT_Load_Glyph ... too many hints").
 if hasattr(os, "register_at_fork"):  # POSIX
     os.register_at_fork(after_in_child=_RENDERERS.clear)
 
@@ -391,26 +355,14 @@ class _SharedCanvas(FigureCanvasAgg):
 
 
 def _draw_shared(fig: Figure, dpi: float) -> np.ndarray:
-    """The figure drawn at `dpi` on the shared renderer of its size: its RGBA pixels (a view of the renderer's
-    buffer, valid until the next figure of that size is drawn), rows top to bottom."""
-    own = fig.canvas
+    """The figure drawn at `dpi` on the shared renderer of its size: its RGBA pixels, rows top to bottom."""
+    own, raw = fig.canvas, io.BytesIO()
     canvas = _SharedCanvas(fig)
-    try:
-        # savefig sets the dpi, the face colour and the edge colour for the draw, and restores them
-        fig.savefig(_NullSink(), format="raw", dpi=dpi)
+    try:  # savefig sets the dpi, the face colour and the edge colour for the draw, and restores them
+        fig.savefig(raw, format="raw", dpi=dpi)
     finally:
         fig.set_canvas(own)
-    return np.asarray(canvas.renderer.buffer_rgba())
-
-
-class _NullSink(io.RawIOBase):
-    """A file that drops what is written: the pixels are read from the renderer instead."""
-
-    def writable(self) -> bool:
-        return True
-
-    def write(self, data: object) -> int:
-        return memoryview(data).nbytes  # type: ignore[arg-type]
+    return np.frombuffer(raw.getbuffer(), dtype=np.uint8).reshape(canvas.renderer.height, -1, 4)
 
 
 def _png_chunk(kind: bytes, data: bytes) -> bytes:
@@ -420,10 +372,9 @@ def _png_chunk(kind: bytes, data: bytes) -> bytes:
 def png_bytes(rgba: np.ndarray, dpi: float, level: int = PNG_COMPRESSION) -> bytes:
     """A PNG file of 8-bit RGBA pixels (rows top to bottom): RGB where every pixel is opaque, unfiltered rows.
 
-    Pillow (matplotlib's encoder) tries five filters on every row, which took two thirds of its encoding time;
-    a figure's flat areas and anti-aliased lines compress as well unfiltered (the nine figures 0.89 against
-    0.98 MB at zlib level 3) in about a third of the time (72 against 206 ms of CPU). The chunks matplotlib
-    writes are kept: the resolution (pHYs) and the software (tEXt).
+    Pillow (matplotlib's encoder) tries five filters on every row, two thirds of its encoding time; a figure's flat
+    areas and anti-aliased lines compress as well unfiltered (the nine figures 0.89 against 0.98 MB at zlib level 3)
+    in a third of the time (72 against 206 ms). Matplotlib's chunks are kept: resolution (pHYs), software (tEXt).
     """
     rgba = np.asarray(rgba, dtype=np.uint8)
     opaque = bool((rgba[..., 3] == 255).all())
@@ -435,16 +386,14 @@ def png_bytes(rgba: np.ndarray, dpi: float, level: int = PNG_COMPRESSION) -> byt
         into[..., c] = pixels[..., c]
     per_metre = int(dpi / 0.0254 + 0.5)
     software = f"Matplotlib version{matplotlib.__version__}, https://matplotlib.org/"
-    return b"".join(
-        (
-            b"\x89PNG\r\n\x1a\n",
-            _png_chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2 if opaque else 6, 0, 0, 0)),
-            _png_chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),
-            _png_chunk(b"tEXt", b"Software\0" + software.encode("latin-1")),
-            _png_chunk(b"IDAT", zlib.compress(rows, level)),
-            _png_chunk(b"IEND", b""),
-        )
-    )
+    chunks = {
+        b"IHDR": struct.pack(">IIBBBBB", width, height, 8, 2 if opaque else 6, 0, 0, 0),
+        b"pHYs": struct.pack(">IIB", per_metre, per_metre, 1),
+        b"tEXt": b"Software\0" + software.encode("latin-1"),
+        b"IDAT": zlib.compress(rows, level),
+        b"IEND": b"",
+    }
+    return b"\x89PNG\r\n\x1a\n" + b"".join(_png_chunk(kind, data) for kind, data in chunks.items())
 
 
 def save_png(fig: Figure, path: Path, dpi: int = 120) -> Path:
@@ -454,9 +403,8 @@ def save_png(fig: Figure, path: Path, dpi: int = 120) -> Path:
 
 
 def warm_up() -> None:
-    """Load what the first figure of a process loads (the fonts, the mathtext parser, the Agg renderer, the PNG
-    encoder), e.g. in a process that will draw figures once its results are there. Changes nothing but the caches
-    of matplotlib (the figures drawn afterwards have the same pixels)."""
+    """Load what the first figure of a process loads (fonts, mathtext parser, Agg renderer), e.g. in a process that
+    will draw figures once its results are there. Changes only matplotlib's caches (not the figures' pixels)."""
     fig, (ax,) = _new_figure(size=(2.0, 1.5))
     ax.plot([0.0, 1.0], [0.0, 1.0], label="x")
     ax.set_ylabel(r"$\eta_s$ (-)")
@@ -466,20 +414,9 @@ def warm_up() -> None:
 
 
 def prepare_figures(stop: Callable[[], bool] | None = None, n_feet: int = 4) -> int:
-    """Build the empty figures of the set's usual grids with their axes' tick objects ahead, e.g. in a process
-    that waits for its results: the figures built afterwards, here or in a process forked from here, take them
-    (the same pixels), so that a third of the work is done before the results are there.
-
-    Parameters
-    ----------
-    stop : called before each figure; once it returns True, no more are prepared (e.g. the results are there)
-    n_feet : outrigger feet of the crane (figure 16 has a panel for each)
-
-    Returns
-    -------
-    int
-        The figures prepared.
-    """
+    """Build the empty figures of the set's usual grids (`n_feet` panels in figure 16) with their axes' tick objects
+    ahead, e.g. in a process that waits for its results, until `stop()` returns True: the figures built afterwards,
+    here or in a process forked from here, take them (the same pixels). Returns how many it built."""
     grids = [(*_support_grid(n_feet), True), (*_PATH_GRID, True), (*_PATH_GRID, True), (*_DRIVE_GRID, False)]
     grids += [(*_TIME_GRID, False)] * (len(FIGURES) - len(_HEAVY))  # the others are time plots
     wanted: dict[tuple[int, int, tuple[float, float], bool], int] = {}
@@ -507,7 +444,8 @@ def plot_figures(
     stems: Sequence[str] | None = None,
     workers: int = 1,
 ) -> list[Path]:
-    """Write the figure set as PNG files `<stem>.png` into `out_dir` (created if missing).
+    """Write the figure set as PNG files `<stem>.png` into `out_dir` (created if missing); returns their paths, in
+    the order of `FIGURES`.
 
     Parameters
     ----------
@@ -517,11 +455,6 @@ def plot_figures(
     stems : which figures (default: all of FIGURES)
     workers : processes drawing the figures side by side; above 1 they are forked from this one (where the
         platform can fork), so they share its imports and results without copying them
-
-    Returns
-    -------
-    list of Path
-        The files written, in the order of `FIGURES`.
     """
     if not results:
         raise ValueError("no results to plot")
@@ -552,14 +485,13 @@ def _plot_forked(
     global _FORKED
     order = sorted(names, key=lambda stem: _HEAVY.index(stem) if stem in _HEAVY else len(_HEAVY))
     _FORKED = results
-    # The workers collect no garbage (they end after a few figures; 1 MB more each) and this process's objects
-    # are frozen out of collections meanwhile: a collection in a worker went through all the objects it inherited,
-    # copying their pages (two workers: 1.10 against 1.23 s of CPU, 0.60 against 0.66 s of wall).
+    # The workers collect no garbage (they end after a few figures; 1 MB more each): a collection went through all
+    # the objects they inherited, copying their pages (two workers: 1.10 against 1.23 s of CPU, 0.60 against 0.66 s
+    # of wall); frozen, this process's objects are not collected meanwhile either.
     gc.freeze()
     try:
         context = multiprocessing.get_context("fork")
-        pool = ProcessPoolExecutor(min(workers, len(names)), mp_context=context, initializer=gc.disable)
-        with pool:
+        with ProcessPoolExecutor(min(workers, len(names)), mp_context=context, initializer=gc.disable) as pool:
             paths = pool.map(_draw_forked, order, [out_dir] * len(order), [dpi] * len(order))
             done = dict(zip(order, paths, strict=True))
     finally:
