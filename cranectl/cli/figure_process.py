@@ -36,11 +36,14 @@ def _plain(result: SimulationResult) -> dict[str, object]:
 
 
 def _warm_up(asked: Callable[[], bool]) -> None:
-    """Load matplotlib and build the usual figures' axes ahead, until `asked()` (the results are there)."""
+    """Import matplotlib, then, until `asked()` (the results are there), warm it up and build the figures' axes."""
     from cranectl.analysis.plotting import prepare_figures, warm_up
 
-    warm_up()
-    prepare_figures(stop=asked)
+    # Results there already (a short run, a busy machine): the drawing processes load fonts and parser side by
+    # side instead (drawing the set at once took 0.96 against 1.05 s of wall after a warm-up)
+    if not asked():
+        warm_up()
+        prepare_figures(stop=asked)
 
 
 def _serve(conn: Any, plot: Callable[[], PlotFunction]) -> None:
