@@ -2,11 +2,11 @@
 
 A command that writes figures spends a third of a second importing matplotlib and loading its fonts and mathtext
 parser, and the run before (model, integration) keeps one CPU busy. A process forked at the start of the
-command does that import on another CPU during the run, and then builds the usual figures' empty axes until the
-results are there (`cranectl.analysis.plotting.prepare_figures`); then they are sent to it and it
-draws the figures (`cranectl.cli.simulate.plot_figures`, itself on two forked processes) while the command writes
-its other files. The command itself never imports matplotlib. Where the platform cannot fork, the figures are
-drawn in the command's own process, as before.
+command does that import on another CPU during the run, and then warms matplotlib up and builds the usual figures'
+empty axes until the results are there (`cranectl.analysis.plotting.prepare_figures`; neither if they came during
+the import). The results are sent to it and it draws the figures (`cranectl.cli.simulate.plot_figures`, itself on
+two forked processes) while the command writes its other files. The command itself never imports matplotlib.
+Where the platform cannot fork, the figures are drawn in the command's own process, as before.
 """
 
 from __future__ import annotations

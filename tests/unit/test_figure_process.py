@@ -112,3 +112,15 @@ def test_a_failed_warm_up_is_raised_by_wait(tmp_path: Path, monkeypatch: pytest.
         figures.draw({"run": synthetic_result(0.01)}, tmp_path)
         figures.wait()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_no_warm_up_once_the_results_are_there(monkeypatch: pytest.MonkeyPatch) -> None:
+    from cranectl.analysis import plotting
+
+    calls: list[str] = []
+    monkeypatch.setattr(plotting, "warm_up", lambda: calls.append("warm_up"))
+    monkeypatch.setattr(plotting, "prepare_figures", lambda stop: calls.append(f"prepare until {stop()}"))
+    figure_process._warm_up(lambda: True)  # the results came while matplotlib was imported
+    assert calls == []
+    figure_process._warm_up(lambda: False)
+    assert calls == ["warm_up", "prepare until False"]
