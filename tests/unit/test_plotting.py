@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import os
 import struct
 import sys
 from pathlib import Path
@@ -12,6 +13,7 @@ import pytest
 from matplotlib.figure import Figure
 from PIL import Image
 
+from cranectl.analysis import plotting
 from cranectl.analysis.plotting import FIGURES, figure, plot_figures, png_bytes, prepare_figures, save_png
 from cranectl.model.contact import AIR
 from cranectl.model.crane_model import CoordinateLayout
@@ -253,3 +255,17 @@ def test_prepared_figures_are_taken_and_preparing_stops_when_asked(three: dict[s
     assert prepare_figures() == 9
     for stem, _ in FIGURES:  # none left for the other tests
         figure(stem, three)
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="POSIX fork")
+def test_a_forked_process_starts_without_the_shared_renderers(
+    tmp_path: Path, three: dict[str, SimulationResult]
+) -> None:
+    # their mathtext parses hold this process's fonts, whose file offset two forked workers would share
+    save_png(figure("fig09_eta", three), tmp_path / "a.png", dpi=40)
+    assert plotting._RENDERERS
+    pid = os.fork()
+    if pid == 0:
+        os._exit(0 if not plotting._RENDERERS else 1)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
