@@ -1,20 +1,20 @@
 """CPU and wall time of drawing the figure set of ``cranectl simulate`` (nine PNGs, 120 dpi) for the reference run.
 
-The reference problem is simulated once in this process (default options, 12,001 samples), matplotlib is warmed
+The reference problem is simulated once in this process (default options, 12,001 samples); matplotlib is warmed
 up and the figures' axes are built ahead as the command's figure process does while the command integrates
 (`cranectl.analysis.plotting.warm_up`, `prepare_figures`; ``--cold``: not built ahead, as when the results come
-first), and then the nine figures are drawn ``--repeats`` times into a temporary directory, each time by a
-process forked from this one: in it (``workers=1``) and on two processes it forks (``workers=2``, as the command
-draws them). The script prints the median, fastest and slowest wall time and the
-median CPU time (user + system, of this process and of the forked workers) of each, and the load average: on a
-shared machine, compare medians of runs taken together only. ``--per-figure`` adds the median time of each
-figure in this process, split into building it and ``savefig``; ``--keep DIR`` keeps the PNGs of the last repeat
-and ``--compare DIR`` says for each figure whether its pixels equal those of another run's (e.g. of the version
-before a change).
+first). Then the nine figures are drawn ``--repeats`` times into a temporary directory, each time by a fresh
+process forked from this one, in it (``workers=1``) and on two processes it forks (``workers=2``, as the command
+draws them). Printed: the median, fastest and slowest wall time, the median CPU time (user + system, with the
+forked workers) and the load average; on a shared machine, compare medians of runs taken together only.
 
-Usage: ``PYTHONPATH=. python benchmarks/figures.py [--repeats N] [--results N] [--per-figure] [--keep DIR]
-[--compare DIR] [--profile N]``; ``--results 3`` overlays three results (the reference and two scaled copies),
-as ``cranectl optimize`` draws its baselines; ``--profile N`` prints the N costliest functions of one serial run.
+Usage: ``PYTHONPATH=. python benchmarks/figures.py [--repeats N] [--cold] [--results N] [--per-figure]
+[--keep DIR] [--compare DIR] [--profile N] [--against DIR]``: ``--results 3`` overlays three results (the reference
+and two scaled copies), as ``cranectl optimize`` draws its baselines; ``--per-figure`` adds the median CPU time of
+each figure, building it and saving it; ``--keep DIR`` keeps the PNGs of the last repeat and ``--compare DIR`` says
+for each whether its pixels equal those of another run's; ``--profile N`` prints the N costliest functions of one
+drawing in this process; ``--against DIR`` runs this script for this checkout's cranectl and DIR's in turn, one
+repeat each per process (both see the same load).
 """
 
 from __future__ import annotations
