@@ -13,94 +13,65 @@ The curated API, in the way of ``import control as ct``::
 The stages live in subpackages, each importing only the ones below it:
 `problem` < `model` < `drives` < `simulation` < `analysis` < `optimization` < `io` < `verify` < `sweep` < `control`
 < `cli`. Figures (`cranectl.analysis.plotting`, matplotlib), the Exudyn model (`cranectl.verify`) and the closed loop
-(`cranectl.control`: ``cc.run_loop(problem, cc.load_scenario(path))``) are imported on first use.
+(`cranectl.control`: ``cc.run_loop(problem, cc.load_scenario(path))``) are imported on first use, like every
+name here (`cranectl.lazy`): ``import cranectl`` itself imports none of the stages.
 """
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
-from cranectl.analysis.metrics import Metrics, compute_metrics
-from cranectl.drives.baselines import baseline_drives, rope_length
-from cranectl.drives.drive_set import DriveSet
-from cranectl.drives.manoeuvre import manoeuvre_drives
-from cranectl.drives.profile_csv import read_profile_csv, write_profile_csv
-from cranectl.drives.profiles import BSplineDrive, Cycloidal, Drive, Hold, SampledDrive, Trapezoid
-from cranectl.drives.shaping import ei, two_hump_ei, zv, zvd
-from cranectl.errors import CranectlError, ProblemError
-from cranectl.model.crane import Crane, build_crane
-from cranectl.problem.files import load_default_problem, load_problem, with_values
-from cranectl.problem.schema import Problem
-from cranectl.simulation.result import SimulationResult
-from cranectl.simulation.simulate import SimulationOptions, simulate
+from cranectl.lazy import lazy_package
 
 __version__ = "0.1.0"
 
-# name -> module, imported on first access: matplotlib and Exudyn cost seconds to import and many uses need neither;
-# the optimisation stage (scipy.optimize, scipy.sparse) costs a quarter of a second of every `cranectl simulate`.
-_LAZY = {
-    "OptimizationResult": "cranectl.optimization.optimizer",
-    "optimize_slew": "cranectl.optimization.optimizer",
-    "insensitivity": "cranectl.optimization.robust",
-    "robust_scenarios": "cranectl.optimization.robust",
-    "plot_figures": "cranectl.analysis.plotting",
-    "insensitivity_figure": "cranectl.analysis.plotting",
-    "run_verification": "cranectl.verify",
-    "write_verification": "cranectl.verify",
-    "run_loop": "cranectl.control.loop",
-    "LoopResult": "cranectl.control.loop",
-    "Scenario": "cranectl.control.scenario",
-    "load_scenario": "cranectl.control.scenario",
+# name -> the module that defines it, imported on first access: matplotlib and Exudyn cost seconds to import and
+# many uses need neither; the optimisation stage (scipy.optimize, scipy.sparse) costs a quarter of a second
+_EXPORTS = {
+    "Metrics": "analysis.metrics",
+    "compute_metrics": "analysis.metrics",
+    "baseline_drives": "drives.baselines",
+    "rope_length": "drives.baselines",
+    "DriveSet": "drives.drive_set",
+    "manoeuvre_drives": "drives.manoeuvre",
+    "read_profile_csv": "drives.profile_csv",
+    "write_profile_csv": "drives.profile_csv",
+    "BSplineDrive": "drives.profiles",
+    "Cycloidal": "drives.profiles",
+    "Drive": "drives.profiles",
+    "Hold": "drives.profiles",
+    "SampledDrive": "drives.profiles",
+    "Trapezoid": "drives.profiles",
+    "ei": "drives.shaping",
+    "two_hump_ei": "drives.shaping",
+    "zv": "drives.shaping",
+    "zvd": "drives.shaping",
+    "CranectlError": "errors",
+    "ProblemError": "errors",
+    "Crane": "model.crane",
+    "build_crane": "model.crane",
+    "load_default_problem": "problem.files",
+    "load_problem": "problem.files",
+    "with_values": "problem.files",
+    "Problem": "problem.schema",
+    "SimulationResult": "simulation.result",
+    "SimulationOptions": "simulation.simulate",
+    "simulate": "simulation.simulate",
+    "OptimizationResult": "optimization.optimizer",
+    "optimize_slew": "optimization.optimizer",
+    "insensitivity": "optimization.robust",
+    "robust_scenarios": "optimization.robust",
+    "plot_figures": "analysis.plotting",
+    "insensitivity_figure": "analysis.plotting",
+    "run_verification": "verify",
+    "write_verification": "verify",
+    "run_loop": "control.loop",
+    "LoopResult": "control.loop",
+    "Scenario": "control.scenario",
+    "load_scenario": "control.scenario",
 }
 
-__all__ = [
-    "BSplineDrive",
-    "Crane",
-    "CranectlError",
-    "Cycloidal",
-    "Drive",
-    "DriveSet",
-    "Hold",
-    "Metrics",
-    "Problem",
-    "ProblemError",
-    "SampledDrive",
-    "SimulationOptions",
-    "SimulationResult",
-    "Trapezoid",
-    "__version__",
-    "baseline_drives",
-    "build_crane",
-    "compute_metrics",
-    "ei",
-    "load_default_problem",
-    "load_problem",
-    "manoeuvre_drives",
-    "read_profile_csv",
-    "rope_length",
-    "simulate",
-    "two_hump_ei",
-    "with_values",
-    "write_profile_csv",
-    "zv",
-    "zvd",
-    *_LAZY,
-]
-
+__all__ = ["__version__", *sorted(_EXPORTS)]
 
 # the stages, reachable as ``cc.<stage>`` without an import of their own
 _STAGES = ("problem", "model", "drives", "simulation", "analysis", "optimization", "io", "verify", "sweep", "control")
 
-
-def __dir__() -> list[str]:
-    # the curated names and the stages (not this module's own imports such as `importlib` or `Any`)
-    return sorted({*__all__, *_STAGES})
-
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    if name in _STAGES:
-        return importlib.import_module(f"cranectl.{name}")
-    raise AttributeError(f"module 'cranectl' has no attribute {name!r}")
+lazy_package(__name__, _EXPORTS, subpackages=_STAGES, extra=("__version__",))

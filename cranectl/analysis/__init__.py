@@ -1,40 +1,32 @@
 """Analysis of results: metrics (residual sway, extremes, periods), the outrigger loads and the figures.
 
-The figures' names are imported on first use: matplotlib takes about a second to import, and a metric needs none of it.
+Its names are imported from their modules on first use (`cranectl.lazy`): matplotlib takes a third of a second to
+import, and a metric needs none of it.
 """
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from cranectl.lazy import lazy_package
 
-from cranectl.analysis.metrics import Metrics, compute_metrics, dominant_period
-from cranectl.analysis.support_loads import (
-    FOOT_FORCE_UNIT,
-    FootLoad,
-    foot_force_names,
-    lift_off_warnings,
-    support_loads,
-    vertical_forces,
-)
+# name -> the module that defines it
+_EXPORTS = {
+    "Metrics": "metrics",
+    "compute_metrics": "metrics",
+    "dominant_period": "metrics",
+    "FOOT_FORCE_UNIT": "support_loads",
+    "FootLoad": "support_loads",
+    "foot_force_names": "support_loads",
+    "lift_off_warnings": "support_loads",
+    "support_loads": "support_loads",
+    "vertical_forces": "support_loads",
+    "FIGURES": "plotting",
+    "figure": "plotting",
+    "insensitivity_figure": "plotting",
+    "plot_figures": "plotting",
+    "png_bytes": "plotting",
+    "prepare_figures": "plotting",
+    "save_png": "plotting",
+}
 
-_PLOTTING = ("FIGURES", "figure", "insensitivity_figure", "plot_figures", "save_png")
-
-__all__ = [
-    "FOOT_FORCE_UNIT",
-    "FootLoad",
-    "Metrics",
-    "compute_metrics",
-    "dominant_period",
-    "foot_force_names",
-    "lift_off_warnings",
-    "support_loads",
-    "vertical_forces",
-    *_PLOTTING,
-]
-
-
-def __getattr__(name: str) -> Any:
-    if name in _PLOTTING:
-        return getattr(importlib.import_module("cranectl.analysis.plotting"), name)
-    raise AttributeError(f"module 'cranectl.analysis' has no attribute {name!r}")
+__all__ = sorted(_EXPORTS)
+lazy_package(__name__, _EXPORTS)

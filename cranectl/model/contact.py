@@ -23,11 +23,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from cranectl.model.contact_modes import AIR, MODE_NAMES, SLIDE, STICK
 from cranectl.model.crane_model import CraneModel
-
-# Contact modes of the load (section 2.4)
-AIR, STICK, SLIDE = 0, 1, 2
-MODE_NAMES = {AIR: "air", STICK: "stick", SLIDE: "slide"}
 
 __all__ = [
     "AIR",

@@ -12,7 +12,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from cranectl.model.contact import MODE_NAMES
+from cranectl.model.contact_modes import MODE_NAMES
 
 __all__ = ["ContactEvent", "SimulationResult"]
 
