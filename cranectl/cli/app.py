@@ -16,25 +16,21 @@ import traceback
 from collections.abc import Sequence
 
 from cranectl import __version__
-from cranectl.cli.animate import add_animate
-from cranectl.cli.common import (
-    BUG_REPORT,
-    EXIT_BUG,
-    EXIT_FAILED_RUN,
-    EXIT_USAGE,
-    USER_ERRORS,
-    FailedRun,
-    print_error,
-)
-from cranectl.cli.control import add_control
-from cranectl.cli.optimize import add_optimize
-from cranectl.cli.simulate import add_simulate
-from cranectl.cli.sweep import add_sweep
-from cranectl.cli.verify import add_verify
+from cranectl.cli.figure_process import FigureProcess, started_for
+
+# The commands' modules (and with them NumPy, CasADi and the model) are imported by `build_parser`, after a figure
+# process is forked: that process needs none of them (`cranectl.cli.figure_process.started_for`).
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The parser of all commands; each sub-parser sets ``handler(args) -> int``."""
+    from cranectl.cli.animate import add_animate
+    from cranectl.cli.control import add_control
+    from cranectl.cli.optimize import add_optimize
+    from cranectl.cli.simulate import add_simulate
+    from cranectl.cli.sweep import add_sweep
+    from cranectl.cli.verify import add_verify
+
     parser = argparse.ArgumentParser(
         prog="cranectl",
         description="Mobile telescopic crane: elastic multibody model, simulation of slewing "
@@ -59,6 +55,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         The exit code: 0 success, 1 a bug of cranectl, 2 bad input or usage, 3 failed simulation, 130 interrupted.
     """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    figures = started_for(argv)  # before the imports of the commands, which it does not need
+    try:
+        return _run(argv, figures)
+    finally:
+        if figures is not None:
+            figures.close()  # a command that did not use it (or failed) leaves no process behind
+
+
+def _run(argv: list[str], figures: FigureProcess | None) -> int:
+    """Parse `argv` and run its command's handler (`figures`: a started figure process or None); the exit code."""
+    from cranectl.cli.common import (
+        BUG_REPORT,
+        EXIT_BUG,
+        EXIT_FAILED_RUN,
+        EXIT_USAGE,
+        USER_ERRORS,
+        FailedRun,
+        print_error,
+    )
+
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -66,6 +83,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if exc.code is None:
             return 0
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+    args.figure_process = figures
     try:
         return int(args.handler(args))
     except FailedRun as exc:

@@ -4,29 +4,52 @@ A command that writes figures spends a third of a second importing matplotlib an
 parser, and the run before (model, integration) keeps one CPU busy. A process forked at the start of the
 command does that import on another CPU during the run, and then warms matplotlib up and builds the usual figures'
 empty axes until the results are there (`cranectl.analysis.plotting.prepare_figures`; neither if they came during
-the import). The results are sent to it and it draws the figures (`cranectl.cli.simulate.plot_figures`, itself on
-two forked processes) while the command writes its other files. The command itself never imports matplotlib.
-Where the platform cannot fork, the figures are drawn in the command's own process, as before.
+the import). The results are sent to it and it draws the figures (`plot_figures`, itself on two forked
+processes) while the command writes its other files. The command itself never imports matplotlib. Where the
+platform cannot fork, the figures are drawn in the command's own process.
+
+`started_for` starts the process for a command line before the command imports CasADi, the model and the rest
+of cranectl: the process needs none of them (`cranectl.lazy`), and it has matplotlib imported and the figures'
+axes built (0.4 s of CPU) before the results are there.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import multiprocessing
+import os
 import pickle
 import sys
 import threading
 import traceback
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from cranectl.simulation.result import SimulationResult
+if TYPE_CHECKING:  # imported by the drawing process when the results come: the command forks it before NumPy
+    from cranectl.simulation.result import SimulationResult
 
-__all__ = ["FigureProcess"]
+__all__ = ["FIGURE_WORKERS", "NO_FIGURES", "FigureProcess", "plot_figures", "started_for"]
 
-PlotFunction = Callable[[Mapping[str, SimulationResult], Path], list[Path]]
+PlotFunction = Callable[[Mapping[str, "SimulationResult"], Path], list[Path]]
+
+# Processes drawing the figures: a second CPU can halve their time, more gain little for 9 figures; one CPU, one.
+FIGURE_WORKERS = min(2, os.cpu_count() or 1)
+# The commands that draw their figures in this process, and the option that turns them off
+FIGURE_COMMANDS = ("simulate",)
+NO_FIGURES = "--no-figures"
+
+
+def plot_figures(results: Mapping[str, SimulationResult], out_dir: Path) -> list[Path]:
+    """`cranectl.analysis.plotting.plot_figures` on `FIGURE_WORKERS` processes, imported on first use."""
+    from cranectl.analysis.plotting import plot_figures as plot
+
+    return plot(results, out_dir, workers=FIGURE_WORKERS)
+
+
+def _plot() -> PlotFunction:
+    return plot_figures  # looked up when the figures are drawn (a test may replace it)
 
 
 def _plain(result: SimulationResult) -> dict[str, object]:
@@ -62,6 +85,8 @@ def _serve(conn: Any, plot: Callable[[], PlotFunction]) -> None:
         return
     reply: tuple[str, object] = ("error", failure)
     if failure is None:
+        from cranectl.simulation.result import SimulationResult
+
         results = {label: SimulationResult(**fields) for label, fields in plain.items()}
         try:
             reply = ("ok", plot()(results, out_dir))
@@ -85,12 +110,13 @@ class FigureProcess:
 
     Parameters
     ----------
-    plot : returns the function that draws the figures, ``plot_figures(results, out_dir) -> paths``; called in
-        the drawing process when asked to draw (or in this one without fork), so that it is looked up then
+    plot : returns the function that draws the figures, ``plot_figures(results, out_dir) -> paths`` (default:
+        `plot_figures`); called in the drawing process when asked to draw (or in this one without fork), so that
+        it is looked up then
     enabled : False: no process, `draw` and `wait` do nothing (a command run with ``--no-figures``)
     """
 
-    def __init__(self, plot: Callable[[], PlotFunction], enabled: bool = True) -> None:
+    def __init__(self, plot: Callable[[], PlotFunction] = _plot, enabled: bool = True) -> None:
         self._plot = plot
         self._enabled = enabled
         self._forked = enabled and "fork" in multiprocessing.get_all_start_methods()
@@ -103,7 +129,12 @@ class FigureProcess:
         self._send_error: OSError | None = None
 
     def __enter__(self) -> FigureProcess:
-        if self._forked:
+        self.start()
+        return self
+
+    def start(self) -> None:
+        """Fork the drawing process (once; nothing without fork or when disabled)."""
+        if self._forked and self._process is None:
             # nothing buffered may be written twice, once by each process
             sys.stdout.flush()
             sys.stderr.flush()
@@ -113,7 +144,6 @@ class FigureProcess:
             self._process = context.Process(target=_serve, args=(child, self._plot))
             self._process.start()
             child.close()
-        return self
 
     def draw(self, results: Mapping[str, SimulationResult], out_dir: Path) -> None:
         """Start drawing the figures of `results` into `out_dir` (without fork: draw them now)."""
@@ -159,7 +189,11 @@ class FigureProcess:
     def __exit__(
         self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
     ) -> None:
-        if self._process is None:
+        self.close()
+
+    def close(self) -> None:
+        """End the process: at once if it has not replied (the command failed or never asked); idempotent."""
+        if self._process is None or self._conn.closed:
             return
         self._conn.close()
         if not self._done:
@@ -168,3 +202,17 @@ class FigureProcess:
         self._process.join()
         if self._sender is not None:
             self._sender.join(5.0)  # its write fails at once on the closed pipe
+
+
+def started_for(argv: Sequence[str]) -> FigureProcess | None:
+    """A figure process started now if the command line `argv` (without the program) draws its figures here.
+
+    Read before the command line is parsed, from the command's name and `NO_FIGURES`: a guess that the command
+    corrects (it closes a process it does not use, and starts one it needs); None for every other command line.
+    """
+    args = list(argv)
+    if not args or args[0] not in FIGURE_COMMANDS or {NO_FIGURES, "-h", "--help"} & set(args):
+        return None
+    process = FigureProcess()
+    process.start()
+    return process

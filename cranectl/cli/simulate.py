@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 import time
 from collections.abc import Callable, Mapping
@@ -18,7 +17,7 @@ from cranectl.analysis.support_loads import lift_off_warnings, support_loads
 from cranectl.atomic import atomic_output_dir
 from cranectl.cli.animate import ANIMATION_FILE, add_animate_flag, animate_runs
 from cranectl.cli.common import BAR_WIDTH, START_TOL, FailedRun, UserError, build_crane_checked, problem_argument
-from cranectl.cli.figure_process import FigureProcess
+from cranectl.cli.figure_process import NO_FIGURES, FigureProcess
 from cranectl.drives.drive_set import DriveSet
 from cranectl.drives.limits import check_limits
 from cranectl.drives.manoeuvre import manoeuvre_drives
@@ -72,26 +71,11 @@ def add_simulate(commands: Any) -> None:
 
 def figures_argument(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--no-figures",
+        NO_FIGURES,
         dest="figures",
         action="store_false",
         help="write no PNG figures (faster; matplotlib is then not even imported)",
     )
-
-
-def plot_figures(results: Mapping[str, SimulationResult], out_dir: Path) -> list[Path]:
-    """`cranectl.analysis.plotting.plot_figures` on two processes, imported on first use.
-
-    matplotlib costs a good part of a run to import, and drawing the figures the largest part of it; two forked
-    processes draw them side by side (on one CPU they just take turns).
-    """
-    from cranectl.analysis.plotting import plot_figures as plot
-
-    return plot(results, out_dir, workers=FIGURE_WORKERS)
-
-
-# Processes drawing the figures: a second CPU can halve their time, more gain little for 9 figures; one CPU, one.
-FIGURE_WORKERS = min(2, os.cpu_count() or 1)
 
 
 def warn(message: str) -> None:
@@ -235,9 +219,16 @@ def _summary(
     return "\n".join(lines)
 
 
+def _figure_process(args: argparse.Namespace) -> FigureProcess:
+    """The process that draws the figures: the one `cranectl.cli.app` started before its imports, else a new one
+    (disabled with --no-figures)."""
+    early = getattr(args, "figure_process", None)
+    return early if early is not None and args.figures else FigureProcess(enabled=args.figures)
+
+
 def _run_simulate(args: argparse.Namespace) -> int:
     # the figures' process starts first: it imports matplotlib on another CPU while this one simulates
-    with FigureProcess(lambda: plot_figures, enabled=args.figures) as figures:
+    with _figure_process(args) as figures:
         problem = load_problem(args.problem if args.problem is not None else default_problem_path())
         options = simulation_options(problem, args.method)
         drives, profile = simulation_drives(problem, args.profile)

@@ -124,3 +124,44 @@ def test_no_warm_up_once_the_results_are_there(monkeypatch: pytest.MonkeyPatch) 
     assert calls == []
     figure_process._warm_up(lambda: False)
     assert calls == ["warm_up", "prepare until False"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "started"),
+    [
+        (["simulate"], True),
+        (["simulate", "problems/dut0203_luff.toml", "--out", "x"], True),
+        (["simulate", "--no-figures"], False),
+        (["simulate", "--help"], False),
+        (["optimize"], False),
+        (["verify"], False),
+        ([], False),
+    ],
+)
+def test_started_for_a_command_line_that_draws_its_figures(argv: list[str], started: bool) -> None:
+    process = figure_process.started_for(argv)
+    try:
+        assert (process is not None) == started
+        if process is not None:
+            assert process._process.is_alive()
+    finally:
+        if process is not None:
+            process.close()
+            process.close()  # idempotent, as the command and `main` both close it
+            assert not process._process.is_alive()
+
+
+def test_the_early_process_imports_neither_casadi_nor_the_model() -> None:
+    # what `cranectl.cli.app` imports before it forks, and what the drawing process imports to draw: NumPy and
+    # matplotlib, not CasADi or the model (`cranectl.lazy`); in a fresh interpreter, as `cranectl` starts
+    code = (
+        "import sys\n"
+        "import cranectl.cli.app\n"
+        "before = {'numpy', 'casadi', 'matplotlib'} & set(sys.modules)\n"
+        "from cranectl.cli.figure_process import _warm_up\n"
+        "_warm_up(lambda: True)\n"
+        "from cranectl.simulation.result import SimulationResult\n"
+        "print(sorted(before), 'casadi' in sys.modules, 'cranectl.model.crane_model' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["[]", "False", "False"]
