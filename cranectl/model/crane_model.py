@@ -207,8 +207,4 @@ def _outputs_function(
     exprs = [out_exprs[k] for k in names]
     exprs.append(ca.horzcat(*support_forces))
     x = ca.vertcat(q, sym.qd)
-    # common subexpressions merged: the outputs share most of the kinematics (3,798 -> 2,408 operations for the
-    # reference crane, the same values)
-    return ca.Function(
-        "crane_outputs", [x, sym.u, sym.p], exprs, ["x", "u", "p"], [*names, "support_forces"], {"cse": True}
-    )
+    return ca.Function("crane_outputs", [x, sym.u, sym.p], exprs, ["x", "u", "p"], [*names, "support_forces"])
