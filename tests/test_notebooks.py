@@ -22,6 +22,10 @@ SCRIPTS = sorted(NOTEBOOK_DIR.glob("*.py"))
 # which installs them, it fails: tests/conftest.py import_optional).
 OPTIONAL = {"cranectl.verify": "exudyn"}
 SHOW = re.compile(r"^\s*show\(", re.MULTILINE)  # the notebooks' figure display: one PNG a call
+# Run in the slow tier only (``pytest -m slow``, which also executes every notebook for the docs site): notebook 03
+# runs Exudyn for 174 s, a fifth of the default run (809 s on 2026-12-17); its claims are asserted there
+SLOW = {"03_verification"}
+RUNS = [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW else p for p in SCRIPTS]
 
 
 def _needs(source: str) -> list[str]:
@@ -36,7 +40,7 @@ def test_there_are_notebooks() -> None:
     assert SCRIPTS, f"no notebooks in {NOTEBOOK_DIR}"
 
 
-@pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("script", RUNS, ids=lambda p: p.stem)
 def test_notebook_runs(script: Path, monkeypatch: pytest.MonkeyPatch, optional: Callable[[str], ModuleType]) -> None:
     text = script.read_text(encoding="utf-8")
     for module in _needs(text):
