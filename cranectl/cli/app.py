@@ -1,9 +1,9 @@
 """The command line: ``cranectl <command> ...``, a thin adapter over the public API.
 
-Each command is one ``_add_<command>`` function that declares its arguments and sets its handler;
-``build_parser`` registers them all. A handler returns the exit code. User errors (bad problem or
-profile file, infeasible profile, no static state, bad options) end as one line
-``cranectl: error: <message>`` on stderr with exit code 2; a simulation that does not reach its end
+Each command NAME is one ``add_NAME`` function of ``cranectl.cli.NAME`` that declares its arguments and sets its
+handler; ``build_parser`` registers them (only the one that runs, when a command line names it). A handler returns
+the exit code. User errors (bad problem or profile file, infeasible profile, no static state, bad options) end as
+one line ``cranectl: error: <message>`` on stderr with exit code 2; a simulation that does not reach its end
 (diverged, too many steps) exits with 3 and writes no files. Any other exception is a bug: its traceback and a
 line that says so, exit code 1.
 """
@@ -11,6 +11,7 @@ line that says so, exit code 1.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 import traceback
 from collections.abc import Sequence
@@ -21,16 +22,19 @@ from cranectl.cli.figure_process import FigureProcess, started_for
 # The commands' modules (and with them NumPy, CasADi and the model) are imported by `build_parser`, after a figure
 # process is forked: that process needs none of them (`cranectl.cli.figure_process.started_for`).
 
+# The commands in the order of the help; command NAME is declared by ``add_NAME`` of ``cranectl.cli.NAME``
+COMMANDS = ("simulate", "optimize", "verify", "sweep", "animate", "control")
 
-def build_parser() -> argparse.ArgumentParser:
-    """The parser of all commands; each sub-parser sets ``handler(args) -> int``."""
-    from cranectl.cli.animate import add_animate
-    from cranectl.cli.control import add_control
-    from cranectl.cli.optimize import add_optimize
-    from cranectl.cli.simulate import add_simulate
-    from cranectl.cli.sweep import add_sweep
-    from cranectl.cli.verify import add_verify
 
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of the commands; each sub-parser sets ``handler(args) -> int``.
+
+    Parameters
+    ----------
+    command : declare only this command (the one a command line runs), so that the other commands' modules are not
+        imported (20-40 ms of a ``cranectl simulate`` process); None or an unknown name: all of `COMMANDS`, as the
+        top-level help and argparse's list of valid choices need
+    """
     parser = argparse.ArgumentParser(
         prog="cranectl",
         description="Mobile telescopic crane: elastic multibody model, simulation of slewing "
@@ -38,12 +42,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    add_simulate(commands)
-    add_optimize(commands)
-    add_verify(commands)
-    add_sweep(commands)
-    add_animate(commands)
-    add_control(commands)
+    for name in (command,) if command in COMMANDS else COMMANDS:
+        # imported by name: the modules of this stage, the top one, so that no import can break the layering
+        getattr(importlib.import_module(f"cranectl.cli.{name}"), f"add_{name}")(commands)
     return parser
 
 
@@ -76,7 +77,7 @@ def _run(argv: list[str], figures: FigureProcess | None) -> int:
         print_error,
     )
 
-    parser = build_parser()
+    parser = build_parser(argv[0] if argv else None)  # only the command that runs
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, usage errors: keep argparse's code
