@@ -36,15 +36,16 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 
-from cranectl.model import energies as en
 from cranectl.model.coordinates import INPUT_INDEX, INPUT_NAMES, OUTPUT_SHAPES, CoordinateLayout, input_indices
 from cranectl.model.derived import DerivedCache
-from cranectl.model.lagrange import equations_of_motion
 from cranectl.model.params import ParameterLayout, Structure
+
+if TYPE_CHECKING:
+    from cranectl.model import energies as en
 
 # The names of `coordinates` are re-exported: the model's vocabulary with the model
 __all__ = [
@@ -120,6 +121,11 @@ def build_model(structure: Structure) -> CraneModel:
     -------
     CraneModel
     """
+    # the derivation's modules only here: a model loaded from the store (`cranectl.model.model_store`) needs none
+    # of them (10-20 ms of every command's start-up)
+    from cranectl.model import energies as en
+    from cranectl.model.lagrange import equations_of_motion
+
     t_start = time.perf_counter()
     sym = en.Symbols.of(structure)
     q, qd, u = sym.q, sym.qd, sym.u

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -72,3 +74,20 @@ def test_without_its_sources_the_model_is_built_and_not_stored(tmp_path: Path, m
     model = stored_model(SMALL, tmp_path)
     assert model.ode.serialize() == build_model(SMALL).ode.serialize()
     assert not list(tmp_path.glob("crane_model_*"))
+
+
+def test_a_stored_model_imports_none_of_the_derivation(tmp_path: Path) -> None:
+    # in a fresh interpreter, as a command starts: loading the model imports neither the energies nor Lagrange's
+    # equations (`build_model` imports them when it builds)
+    stored_model(SMALL, tmp_path)
+    derivation = ["cranectl.model.energies", "cranectl.model.lagrange", "cranectl.model.kinematics"]
+    code = (
+        "import sys\n"
+        "from pathlib import Path\n"
+        "from cranectl.model.model_store import stored_model\n"
+        "from cranectl.model.params import Structure\n"
+        f"model = stored_model(Structure(n_feet=4, modes_y=0, modes_z=0), Path({str(tmp_path)!r}))\n"
+        f"print(model.n_states > 0, sorted(set({derivation!r}) & set(sys.modules)))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["True", "[]"]
