@@ -161,19 +161,7 @@ def optimize_slew(
     problems = [problem, *scenarios]
     full, nlp_cranes = _cranes(problems, crane, choice)
     form = NlpForm(drives=tuple(targets), free_time=objective == "time", scenarios=len(problems))
-    with_jerk = any(t.max_jerk is not None for t in targets.values())
-    if compiled is None:
-        compiled = compiled_derivatives_cached(nlp_cranes[0].model, form=form)
-    solver, built_now = slew_optimizer(
-        nlp_cranes[0].model,
-        SplineSpec(opt.n_coefficients, opt.spline_degree),
-        CollocationOptions(intervals=opt.intervals, degree=opt.collocation_degree),
-        opt.jerk_weight,
-        with_jerk,
-        ipopt or problem_ipopt(problem),
-        compiled,
-        form,
-    )
+    solver, built_now = _solver(problem, nlp_cranes[0], form, targets, ipopt or problem_ipopt(problem), compiled)
     statics = [c.static for c in nlp_cranes]
     bound = max_sway if objective == "time" else None
     sol = solver.solve(statics, targets, man.duration, guess, bound)
@@ -195,6 +183,31 @@ def optimize_slew(
     metrics = [compute_metrics(r) for r in runs]
     return OptimizationResult(
         True, "ok", sol, choice, build_s, runs[0], metrics[0], tuple(metrics[1:]), bound, solver.derivatives
+    )
+
+
+def _solver(
+    problem: Problem,
+    crane: Crane,
+    form: NlpForm,
+    targets: Mapping[str, DriveTarget],
+    ipopt: IpoptOptions,
+    compiled: bool | None,
+) -> tuple[SlewOptimizer, bool]:
+    """The NLP solver of `problem`'s [optimization] table on `crane`'s model (cached) and whether it was built now;
+    `compiled` None: compiled derivatives exactly when their libraries are in the cache."""
+    opt = problem.optimization
+    if compiled is None:
+        compiled = compiled_derivatives_cached(crane.model, form=form)
+    return slew_optimizer(
+        crane.model,
+        SplineSpec(opt.n_coefficients, opt.spline_degree),
+        CollocationOptions(intervals=opt.intervals, degree=opt.collocation_degree),
+        opt.jerk_weight,
+        any(t.max_jerk is not None for t in targets.values()),
+        ipopt,
+        compiled,
+        form,
     )
 
 
