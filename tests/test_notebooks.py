@@ -22,9 +22,12 @@ SCRIPTS = sorted(NOTEBOOK_DIR.glob("*.py"))
 # which installs them, it fails: tests/conftest.py import_optional).
 OPTIONAL = {"cranectl.verify": "exudyn"}
 SHOW = re.compile(r"^\s*show\(", re.MULTILINE)  # the notebooks' figure display: one PNG a call
-# Run in the slow tier only (``pytest -m slow``, which also executes every notebook for the docs site): notebook 03
-# runs Exudyn for 174 s, a fifth of the default run (809 s on 2026-12-17); its claims are asserted there
-SLOW = {"03_verification"}
+# Run in the slow tier only (``pytest -m slow``, which also executes every notebook for the docs site), so that the
+# default run stays near the ten minutes of the project's guide: notebook 03 runs Exudyn for 174 s (of a default run
+# of 809 s), notebook 02 its optimisation studies for 104 s (of 675 s; on 2026-12-17). Their claims are asserted
+# there; what notebook 02 shows of the optimiser is also tested in tests/integration (test_optimize's warm
+# re-solves and changed cases, test_robust, test_time_optimal)
+SLOW = {"02_optimisation", "03_verification"}
 RUNS = [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW else p for p in SCRIPTS]
 
 
