@@ -7,12 +7,16 @@ with and without figures (``--no-figures``), and the share of the imports from `
 The machine's load average is printed too: on a shared machine, compare medians of runs taken together only.
 
 Usage: ``python benchmarks/cli.py [--repeats N] [--t-end S] [--python EXE] [--source DIR] [--against DIR]
-[--only-figures] [--no-bytecode-cache]``; ``--source DIR`` times the package found in DIR (put first on PYTHONPATH)
-instead of the installed one, e.g. another checkout; ``--against DIR`` times a second checkout run for run in turn
-with the first, so that both see the same load of a shared machine; ``--only-figures`` skips the case without
-figures (for a version without ``--no-figures``). The runs cache their bytecode in the temporary directory, as an
-installed package has it, even where ``PYTHONDONTWRITEBYTECODE`` is set; ``--no-bytecode-cache`` keeps the
-environment's setting.
+[--only-figures] [--baseline DIR [--baseline-wall S]] [--no-bytecode-cache]``; ``--source DIR`` times the package
+found in DIR (put first on PYTHONPATH) instead of the installed one, e.g. another checkout; ``--against DIR`` times a
+second checkout run for run in turn with the first, so that both see the same load of a shared machine;
+``--only-figures`` skips the case without figures (for a version without ``--no-figures``). ``--baseline DIR`` times
+the checkout a target was set against (with figures, in the same turn) and gives every median as a fraction of its
+median; with ``--baseline-wall S``, the baseline's time when the target was set, also scaled to that machine. So a
+target measured on a shared machine whose speed drifts is checked on the same footing as it was set: issue 20's
+"1.5 s with figures and 0.8 s without, against today's 4.0 s" is ``--baseline <a checkout of 9105449>
+--baseline-wall 4.0``. The runs cache their bytecode in the temporary directory, as an installed package has it,
+even where ``PYTHONDONTWRITEBYTECODE`` is set; ``--no-bytecode-cache`` keeps the environment's setting.
 """
 
 from __future__ import annotations
@@ -81,7 +85,15 @@ def _report(label: str, walls: list[float], cpus: list[float], imports: float | 
     )
 
 
-def main(argv: list[str] | None = None) -> None:
+def _report_against_baseline(label: str, walls: list[float], baseline: list[float], then: float | None) -> None:
+    """A case's median as a fraction of the baseline's median, and scaled to the machine where the baseline took
+    `then` seconds (None: not scaled)."""
+    ratio = statistics.median(walls) / statistics.median(baseline)
+    scaled = "" if then is None else f", {ratio * then:.2f} s where the baseline took {then:g} s"
+    print(f"{label}: {ratio:.3f} of the baseline's median{scaled}")
+
+
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7, help="timed runs per case (default 7)")
     parser.add_argument("--t-end", type=float, help="simulated time, s (default: the problem's, 120 s)")
@@ -96,36 +108,67 @@ def main(argv: list[str] | None = None) -> None:
         "--only-figures", action="store_true", help="time the run with figures only (a version without --no-figures)"
     )
     parser.add_argument(
+        "--baseline",
+        metavar="DIR",
+        help="the checkout a target was set against, timed with figures in turn with the others; every median is "
+        "also given as a fraction of its median",
+    )
+    parser.add_argument(
+        "--baseline-wall",
+        type=float,
+        metavar="S",
+        help="the baseline's wall time when the target was set, s: every median is also scaled to that machine",
+    )
+    parser.add_argument(
         "--no-bytecode-cache",
         action="store_true",
         help="keep the environment's PYTHONDONTWRITEBYTECODE (default: cache the bytecode, as an install does)",
     )
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = _parser().parse_args(argv)
+    if args.baseline_wall is not None and args.baseline is None:
+        raise SystemExit("--baseline-wall needs --baseline")
     with tempfile.TemporaryDirectory() as tmp:
         cwd = Path(tmp)
         sources = [args.source] + ([args.against] if args.against else [])
+        checkouts = sources + ([args.baseline] if args.baseline else [])
         envs = {
             source: _env(source, None if args.no_bytecode_cache else cwd / f"pycache{i}")
-            for i, source in enumerate(sources)
+            for i, source in enumerate(checkouts)
         }
         bytecode = "as the environment says" if args.no_bytecode_cache else "cached (filled by the untimed run)"
         names = " against ".join(str(source or "the installed package") for source in sources)
-        print(f"python {args.python}; cranectl from {names}; bytecode {bytecode}")
+        baseline = f"; baseline {args.baseline}" if args.baseline else ""
+        print(f"python {args.python}; cranectl from {names}{baseline}; bytecode {bytecode}")
         print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} CPUs")
         for env in envs.values():  # fills the compiled-model cache, the bytecode and the page cache
             _time_runs(_command(args.python, cwd / "warm", args.t_end, True), env, cwd, 1)
-        for figures in (True,) if args.only_figures else (True, False):
-            cmd = _command(args.python, cwd / "out", args.t_end, figures)
-            times: dict[str | None, tuple[list[float], list[float]]] = {source: ([], []) for source in sources}
-            for _ in range(args.repeats):  # in turn, so that a change of the machine's load hits both
-                for source in sources:
-                    walls, cpus = _time_runs(cmd, envs[source], cwd, 1)
-                    times[source][0].extend(walls)
-                    times[source][1].extend(cpus)
+        # (checkout, figures) cases, each run once per repeat in turn, so that a change of the machine's load hits all
+        cases = [
+            (source, figures) for figures in ((True,) if args.only_figures else (True, False)) for source in sources
+        ]
+        cases += [(args.baseline, True)] if args.baseline else []
+        times: dict[tuple[str | None, bool], tuple[list[float], list[float]]] = {case: ([], []) for case in cases}
+        for _ in range(args.repeats):
+            for source, figures in cases:
+                walls, cpus = _time_runs(_command(args.python, cwd / "out", args.t_end, figures), envs[source], cwd, 1)
+                times[source, figures][0].extend(walls)
+                times[source, figures][1].extend(cpus)
+        labels = {}
+        for source, figures in cases:
             label = "with figures   " if figures else "without figures"
-            for source in sources:
-                imports = _import_seconds(cmd, envs[source], cwd)
-                _report(f"{label}{f' [{source}]' if args.against else ''}", *times[source], imports)
+            which = " [baseline]" if (source, figures) == (args.baseline, True) and args.baseline else ""
+            labels[source, figures] = f"{label}{f' [{source}]' if args.against or args.baseline else ''}{which}"
+            imports = _import_seconds(_command(args.python, cwd / "out", args.t_end, figures), envs[source], cwd)
+            _report(labels[source, figures], *times[source, figures], imports)
+        if args.baseline:
+            for case in cases[:-1]:
+                _report_against_baseline(
+                    labels[case], times[case][0], times[args.baseline, True][0], args.baseline_wall
+                )
         print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
