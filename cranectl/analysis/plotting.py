@@ -403,25 +403,32 @@ def save_png(fig: Figure, path: Path, dpi: int = 120) -> Path:
 
 
 def warm_up() -> None:
-    """Load what the first figure of a process loads (fonts, mathtext parser, Agg renderer), e.g. in a process that
-    will draw figures once its results are there. Changes only matplotlib's caches (not the figures' pixels)."""
-    fig, (ax,) = _new_figure(size=(2.0, 1.5))
-    ax.plot([0.0, 1.0], [0.0, 1.0], label="x")
-    ax.set_ylabel(r"$\eta_s$ (-)")
-    ax.legend(fontsize="small")
-    fig.suptitle("warm-up")
-    png_bytes(_draw_shared(fig, 40), 40)
+    """Build what a process's first figure builds and processes forked from it inherit, e.g. in a process that will
+    fork the workers that draw once the results are there: matplotlib's mathtext grammar (one per process, about
+    60 ms) and its font lookup. Changes only matplotlib's caches (not the figures' pixels).
+
+    Drawing a figure too would load the fonts, but matplotlib opens them again in a forked process: the workers drew
+    the set in as much time after this as after a drawn warm-up, which took twice as long (0.18-0.2 against 0.1 s),
+    and the results that come meanwhile wait for it.
+    """
+    from matplotlib import font_manager
+    from matplotlib.mathtext import MathTextParser
+
+    MathTextParser("agg").parse(r"$\eta_s$", 72)
+    font_manager.findfont(font_manager.FontProperties())
 
 
 def prepare_figures(stop: Callable[[], bool] | None = None, n_feet: int = 4) -> int:
     """Build the empty figures of the set's usual grids (`n_feet` panels in figure 16) with their axes' tick objects
     ahead, e.g. in a process that waits for its results, until `stop()` returns True: the figures built afterwards,
     here or in a process forked from here, take them (the same pixels). Returns how many it built."""
-    grids = [(*_support_grid(n_feet), True), (*_PATH_GRID, True), (*_PATH_GRID, True), (*_DRIVE_GRID, False)]
-    grids += [(*_TIME_GRID, False)] * (len(FIGURES) - len(_HEAVY))  # the others are time plots
+    grids = [(*_TIME_GRID, False)] * (len(FIGURES) - len(_HEAVY))  # the time plots
+    grids += [(*_DRIVE_GRID, False), (*_PATH_GRID, True), (*_PATH_GRID, True), (*_support_grid(n_feet), True)]
     wanted: dict[tuple[int, int, tuple[float, float], bool], int] = {}
     done = 0
-    for key in grids:  # the order `plot_figures` hands them out: the heaviest first
+    # The cheapest first (a time plot's axes take 35 ms, figure 16's four panels 126 ms): results that come during
+    # a build wait for its end, and each built figure saves its build in the drawing whichever worker takes it
+    for key in grids:
         wanted[key] = wanted.get(key, 0) + 1
         if len(_PREPARED.get(key, [])) >= wanted[key]:
             continue  # prepared before and not used yet

@@ -1,7 +1,7 @@
 """The figures of a command drawn by a process started before the run, which imports matplotlib meanwhile.
 
-A command that writes figures spends a third of a second importing matplotlib and loading its fonts and mathtext
-parser, and the run before (model, integration) keeps one CPU busy. A process forked at the start of the
+A command that writes figures spends a third of a second or more importing matplotlib and building its mathtext
+grammar, and the run before (model, integration) keeps one CPU busy. A process forked at the start of the
 command does that import on another CPU during the run, and then warms matplotlib up and builds the usual figures'
 empty axes until the results are there (`cranectl.analysis.plotting.prepare_figures`; neither if they came during
 the import). The results are sent to it and it draws the figures (`plot_figures`, itself on two forked

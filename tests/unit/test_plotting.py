@@ -243,7 +243,7 @@ def test_figures_on_shared_renderers_have_matplotlibs_own_pixels(
 
 def test_prepared_figures_are_taken_and_preparing_stops_when_asked(three: dict[str, SimulationResult]) -> None:
     asked = iter([False, False, True])
-    assert prepare_figures(stop=lambda: next(asked)) == 2  # figure 16's grid and a path figure's, then asked
+    assert prepare_figures(stop=lambda: next(asked)) == 2  # two time plots' grids (the cheapest first), then asked
     assert prepare_figures() == 7  # the rest of the set: the two made before are still there
     assert prepare_figures() == 0
     fig = figure("fig16_support_forces", three)
