@@ -404,8 +404,8 @@ def save_png(fig: Figure, path: Path, dpi: int = 120) -> Path:
 
 def warm_up() -> None:
     """Build what a process's first figure builds and processes forked from it inherit, e.g. in a process that will
-    fork the workers that draw once the results are there: matplotlib's mathtext grammar (one per process, about
-    60 ms) and its font lookup. Changes only matplotlib's caches (not the figures' pixels).
+    fork the workers that draw once the results are there: matplotlib's mathtext grammar (built once per process,
+    25-35 ms) and its font lookup, 0.04-0.1 s in all. Changes only matplotlib's caches (not the figures' pixels).
 
     Drawing a figure too would load the fonts, but matplotlib opens them again in a forked process: the workers drew
     the set in as much time after this as after a drawn warm-up, which took twice as long (0.18-0.2 against 0.1 s),
