@@ -149,26 +149,29 @@ def _time_plot(results: Mapping[str, SimulationResult], name: str, plot: _TimePl
     return fig
 
 
-# Drive inputs other than the slew: (value column, label of the value, of the rate, scale to the plotted unit)
+# The drive inputs in rows of figure 8: (input of the value, of the rate, label of the value, of the rate, scale to
+# the plotted unit); the slew first, then the others, drawn when they move
+_DEG = float(np.degrees(1.0))
+_SLEW_DRIVE = ("phi_w", "phi_w_dot", r"slewing angle $\varphi_w$ (deg)", r"slewing rate $\dot\varphi_w$ (deg/s)", _DEG)
 _OTHER_DRIVES = (
-    (2, r"drum angle $\alpha_w$ (deg)", r"drum rate $\dot\alpha_w$ (deg/s)", float(np.degrees(1.0))),
-    (4, r"cylinder command $l$ (m)", r"cylinder rate $\dot l$ (m/s)", 1.0),
+    ("alpha_w", "alpha_w_dot", r"drum angle $\alpha_w$ (deg)", r"drum rate $\dot\alpha_w$ (deg/s)", _DEG),
+    ("l", "l_dot", r"cylinder command $l$ (m)", r"cylinder rate $\dot l$ (m/s)", 1.0),
 )
 
 
 def _drive(results: Mapping[str, SimulationResult]) -> Figure:
-    moving = [d for d in _OTHER_DRIVES if any(np.ptp(r.inputs[:, d[0]]) > 0 for r in results.values())]
+    moving = [d for d in _OTHER_DRIVES if any(np.ptp(r.input(d[0])) > 0 for r in results.values())]
     if moving:
         return _drives(results, moving)
     fig, (ax_angle, ax_rate) = _new_figure(*_DRIVE_GRID)
     ax_rate.sharex(ax_angle)
     for i, (key, r) in enumerate(results.items()):
-        ax_angle.plot(r.t, np.degrees(r.inputs[:, 0]), label=key, **_style(i))
-        ax_rate.plot(r.t, np.degrees(r.inputs[:, 1]), label=key, **_style(i))
+        ax_angle.plot(r.t, np.degrees(r.input("phi_w")), label=key, **_style(i))
+        ax_rate.plot(r.t, np.degrees(r.input("phi_w_dot")), label=key, **_style(i))
     for ax in (ax_angle, ax_rate):
         _mark_slew_end(ax, results)
-    _time_axes(ax_angle, r"slewing angle $\varphi_w$ (deg)")
-    _time_axes(ax_rate, r"slewing rate $\dot\varphi_w$ (deg/s)")
+    _time_axes(ax_angle, _SLEW_DRIVE[2])
+    _time_axes(ax_rate, _SLEW_DRIVE[3])
     ax_angle.tick_params(labelbottom=False)
     ax_angle.set_xlabel("")
     ax_angle.legend(loc="best", fontsize="small", framealpha=0.9)
@@ -178,14 +181,13 @@ def _drive(results: Mapping[str, SimulationResult]) -> Figure:
 
 def _drives(results: Mapping[str, SimulationResult], moving: list) -> Figure:
     """The drive functions when the hoist or the luffing cylinder moves too: one row per drive, value and rate."""
-    rows = [(0, r"slewing angle $\varphi_w$ (deg)", r"slewing rate $\dot\varphi_w$ (deg/s)", float(np.degrees(1.0)))]
-    rows += moving
+    rows = [_SLEW_DRIVE, *moving]
     fig, axes = _new_figure(len(rows), 2, size=(11.0, 2.8 * len(rows) + 0.8))
-    for k, (col, value_label, rate_label, scale) in enumerate(rows):
+    for k, (value, rate, value_label, rate_label, scale) in enumerate(rows):
         ax_value, ax_rate = axes[2 * k], axes[2 * k + 1]
         for i, (key, r) in enumerate(results.items()):
-            ax_value.plot(r.t, scale * r.inputs[:, col], label=key, **_style(i))
-            ax_rate.plot(r.t, scale * r.inputs[:, col + 1], label=key, **_style(i))
+            ax_value.plot(r.t, scale * r.input(value), label=key, **_style(i))
+            ax_rate.plot(r.t, scale * r.input(rate), label=key, **_style(i))
         for ax, label in ((ax_value, value_label), (ax_rate, rate_label)):
             _mark_slew_end(ax, results)
             _time_axes(ax, label)

@@ -82,7 +82,7 @@ def _column(result: SimulationResult, name: str) -> np.ndarray:
     if name == "t":
         return result.t
     if name in ("phi_w", "phi_w_dot"):
-        return result.inputs[:, 0 if name == "phi_w" else 1]
+        return result.input(name)
     if name == "contact_mode":
         return result.modes.astype(float)
     output, component = _FROM_OUTPUTS[name]

@@ -13,6 +13,7 @@ from types import MappingProxyType
 import numpy as np
 
 from cranectl.model.contact_modes import MODE_NAMES
+from cranectl.model.coordinates import INPUT_INDEX, INPUT_NAMES
 
 __all__ = ["ContactEvent", "SimulationResult"]
 
@@ -92,3 +93,10 @@ class SimulationResult:
     def velocity(self, name: str) -> np.ndarray:
         """Time history (N,) of the velocity of coordinate `name`."""
         return self.states[:, len(self.coordinate_names) + self.coordinate_names.index(name)]
+
+    def input(self, name: str) -> np.ndarray:
+        """Time history (N,) of the drive input `name`, one of `cranectl.model.coordinates.INPUT_NAMES` (phi_w rad,
+        phi_w_dot rad/s, alpha_w rad, alpha_w_dot rad/s, l m, l_dot m/s)."""
+        if name not in INPUT_INDEX:
+            raise KeyError(f"no drive input {name!r}; the inputs are {', '.join(INPUT_NAMES)}")
+        return self.inputs[:, INPUT_INDEX[name]]

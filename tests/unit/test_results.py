@@ -20,6 +20,7 @@ from cranectl.io.results import (
     write_trajectory_csv,
 )
 from cranectl.model.contact import AIR, SLIDE, STICK
+from cranectl.model.coordinates import INPUT_NAMES
 from cranectl.model.crane_model import OUTPUT_SHAPES, CoordinateLayout
 from cranectl.simulation.result import SimulationResult
 
@@ -51,6 +52,17 @@ def _result() -> SimulationResult:
         success=True,
         status="ok",
     )
+
+
+def test_drive_inputs_by_name() -> None:
+    # each name reads its own column of the (N, 6) inputs, in the order the model takes u (coordinates.INPUT_NAMES)
+    result = _result()
+    columns = {name: result.input(name) for name in INPUT_NAMES}
+    assert list(columns) == ["phi_w", "phi_w_dot", "alpha_w", "alpha_w_dot", "l", "l_dot"]
+    for k, values in enumerate(columns.values()):
+        np.testing.assert_array_equal(values, result.inputs[:, k])
+    with pytest.raises(KeyError, match="no drive input 'psi'; the inputs are phi_w, phi_w_dot"):
+        result.input("psi")
 
 
 def test_columns_and_table() -> None:
