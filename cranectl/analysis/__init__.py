@@ -19,6 +19,8 @@ _EXPORTS = {
     "lift_off_warnings": "support_loads",
     "support_loads": "support_loads",
     "vertical_forces": "support_loads",
+    "FIGURE_OUTPUTS": "figure_view",
+    "figure_view": "figure_view",
     "FIGURES": "plotting",
     "figure": "plotting",
     "insensitivity_figure": "plotting",

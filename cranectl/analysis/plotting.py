@@ -26,6 +26,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from cranectl.analysis.figure_view import FIGURE_OUTPUTS
 from cranectl.analysis.support_loads import foot_force_names, vertical_forces
 from cranectl.atomic import atomic_write_bytes
 from cranectl.simulation.result import SimulationResult
@@ -59,6 +60,8 @@ def _style(i: int) -> dict[str, object]:
 
 
 def _output(result: SimulationResult, name: str) -> np.ndarray:
+    if name not in FIGURE_OUTPUTS:  # a process that draws the figures is sent only those (`figure_view`)
+        raise ValueError(f"the figures read output {name!r}, which is not in figure_view.FIGURE_OUTPUTS")
     try:
         return np.asarray(result.outputs[name], dtype=float)
     except KeyError:

@@ -151,17 +151,23 @@ class FigureProcess:
             return
         self._asked = True
         if self._forked:
-            # sent by a thread: a process still importing matplotlib reads 8 MB of results only once it is ready,
-            # and this one writes its files meanwhile (the pipe's writes release the GIL)
-            request = ({label: _plain(r) for label, r in results.items()}, Path(out_dir))
-            self._sender = threading.Thread(target=self._send, args=(request,), name="figure-request", daemon=True)
+            # Only what the figures read (3.2 of the reference run's 8 MB), pickled here, so that the first bytes
+            # are in the pipe at once: the drawing process looks for them before each figure it prepares (the
+            # thread's pickling had let it start another, up to 0.1 s). Sent by a thread: a process still importing
+            # matplotlib reads them only once it is ready, and this one writes its files meanwhile (the pipe's
+            # writes release the GIL).
+            from cranectl.analysis.figure_view import figure_view  # with NumPy, which a command has by now
+
+            request = ({label: _plain(figure_view(r)) for label, r in results.items()}, Path(out_dir))
+            data = pickle.dumps(request, protocol=pickle.HIGHEST_PROTOCOL)  # what `recv` unpickles
+            self._sender = threading.Thread(target=self._send, args=(data,), name="figure-request", daemon=True)
             self._sender.start()
         else:
             self._paths = self._plot()(results, Path(out_dir))
 
-    def _send(self, request: object) -> None:
+    def _send(self, data: bytes) -> None:
         try:
-            self._conn.send(request)
+            self._conn.send_bytes(data)
         except OSError as exc:  # the process is gone; `wait` says so
             self._send_error = exc
 

@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 from cranectl.analysis import plotting
+from cranectl.analysis.figure_view import FIGURE_OUTPUTS, figure_view
 from cranectl.analysis.plotting import FIGURES, figure, plot_figures, png_bytes, prepare_figures, save_png
 from cranectl.model.contact import AIR
 from cranectl.model.crane_model import CoordinateLayout
@@ -269,3 +270,22 @@ def test_a_forked_process_starts_without_the_shared_renderers(
         os._exit(0 if not plotting._RENDERERS else 1)
     _, status = os.waitpid(pid, 0)
     assert os.waitstatus_to_exitcode(status) == 0
+
+
+def test_the_set_drawn_from_the_figure_view_is_the_set_drawn_from_the_results(
+    three: dict[str, SimulationResult], tmp_path: Path
+) -> None:
+    # what a drawing process is sent (`figure_view`) is all the figures read: the same bytes as from the results
+    views = {label: figure_view(r) for label, r in three.items()}
+    first = views["optimised"]
+    assert first.states.shape == (first.t.size, 0) and set(first.outputs) == set(FIGURE_OUTPUTS)
+    full = plot_figures(three, tmp_path / "full", dpi=60)
+    viewed = plot_figures(views, tmp_path / "view", dpi=60)
+    assert [p.name for p in viewed] == [p.name for p in full]
+    for a, b in zip(full, viewed, strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.name
+
+
+def test_an_output_the_view_does_not_send_is_refused(three: dict[str, SimulationResult]) -> None:
+    with pytest.raises(ValueError, match=r"'rope_force', which is not in figure_view\.FIGURE_OUTPUTS"):
+        plotting._output(three["optimised"], "rope_force")
